@@ -1,0 +1,689 @@
+"""Compiled hot path of the hydraulic damper: network flows and the two fidelities.
+
+Everything here works on two flat float64 arrays so that one compiled function serves any
+parameter set and, later, many dampers at once:
+
+* ``P`` - packed parameters (built by :func:`damper.models.pack_parameters`), indices ``P_*``
+  and four passage blocks at ``PASSAGE[k]``;
+* ``S`` - the state and readouts of one damper, indices ``S_*``.
+
+Network (see ``damper/models.py`` for the full description): chambers R, C, E; four
+passages, each ``holes -> internal node -> [one-way valve | disc orifices]``:
+
+=====  =========================  =========  ==========================================
+k      passage                    forward    elements
+=====  =========================  =========  ==========================================
+0      piston rebound             R -> C     circular piston holes, rebound valve (2)
+1      piston by-pass             C -> R     rectangular piston holes, by-pass valve (2)
+2      base compression           C -> E     circular base holes, compression disc (3)
+3      base intake                E -> C     rectangular base holes, check valve (2)
+=====  =========================  =========  ==========================================
+
+plus the semi-active bypass orifice R <-> C.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .elements import disc_valve_flow, orifice_flow
+
+# ---- packed parameters --------------------------------------------------------------
+P_RHO = 0  # oil density [kg/m^3]
+P_PATM = 1  # ambient pressure [Pa]
+P_PVAP = 2  # cavitation floor [Pa]
+P_BETA = 3  # bulk modulus of air-free oil [Pa]
+P_AIR = 4  # entrained air fraction at ambient pressure [-]
+P_AP = 5  # piston area [m^2]
+P_AROD = 6  # rod area [m^2]
+P_VR0 = 7  # rebound chamber volume at x = 0 [m^3]
+P_VC0 = 8  # compression chamber volume at x = 0 [m^3]
+P_VE = 9  # reserve chamber total volume (oil + gas) [m^3]
+P_VG0 = 10  # gas volume at x = 0, at rest [m^3]
+P_PG0 = 11  # gas pressure at x = 0, at rest [Pa]
+P_NPOLY = 12  # polytropic exponent [-]
+P_FC = 13  # Coulomb friction [N]
+P_VS = 14  # friction smoothing velocity [m/s]
+P_SA_K = 15  # semi-active orifice conductance at full opening [m^3/s/Pa^0.5]
+P_SA_DPT = 16  # its laminar transition pressure at full opening [Pa]
+P_SA_TAU = 17  # opening lag [s]
+P_NUTOT = 18  # total oil content, volume at ambient pressure [m^3]
+P_XLO = 19  # lowest admissible position (chamber volume floor) [m]
+P_XHI = 20  # highest admissible position [m]
+P_AR = 21  # rebound-side annulus area A_p - A_rod [m^2]
+P_TABLE_N = 22  # nodes per passage table
+P_MAX_SUBSTEP = 23  # longest substep of the dynamic model [s]
+PASSAGE0 = 24
+PASSAGE_SIZE = 10
+# offsets inside a passage block
+K_HOLES, DPT_HOLES, K_BLEED, DPT_BLEED, DP0, COMPLIANCE, MAX_LIFT, PERIMETER, PORT_AREA, CD_SQRT = range(10)
+P_SIZE = PASSAGE0 + 4 * PASSAGE_SIZE
+
+# ---- state and readouts -------------------------------------------------------------
+S_NUR = 0  # oil content of R (volume at ambient pressure) [m^3]
+S_NUC = 1  # oil content of C [m^3]
+S_X = 2  # position at the end of the last step [m]
+S_V = 3  # velocity at the end of the last step [m/s]
+S_U = 4  # semi-active opening (lagged command) [-]
+S_EDISS = 5  # energy dissipated since reset [J]
+S_IDX0 = 6  # table interval found last, for each of the 4 passages (search warm start)
+S_DNUR = 10  # last substep's change of S_NUR (Newton predictor) [m^3]
+S_DNUC = 11
+O_PR = 12  # pressures [Pa]
+O_PC = 13
+O_PE = 14
+O_Q0 = 15  # passage flows, forward direction, 4 entries [m^3/s]
+O_QSA = 19  # semi-active bypass flow R -> C [m^3/s]
+O_VOIDR = 20  # vapour-filled void volume of R [m^3]
+O_VOIDC = 21
+O_VG = 22  # gas volume [m^3]
+O_FORCE = 23  # rod force, tension positive [N]
+O_FFRIC = 24  # friction part of it [N]
+O_POWER = 25  # dissipated power [W]
+O_NEWTON = 26  # Newton iterations used in the last step
+O_SUBSTEPS = 27  # substeps used in the last step
+S_DPR = 28  # last substep's change of p_R (pressure predictor) [Pa]
+S_DPC = 29
+S_NUR_PREV = 30  # contents one substep earlier (BDF2 history) [m^3]
+S_NUC_PREV = 31
+S_H_PREV = 32  # length of the last substep [s]; 0 after a reset (first substep: Euler)
+S_SIZE = 33
+
+# Newton stops once its next update is below _TOL_P in pressure terms and applies that
+# update without another evaluation. Newton's error after an update d is quadratic, about
+# 1e-5 /Pa * d^2 here (measured: 1 kPa -> 9 Pa -> 1 mPa), so 300 Pa leaves ~1 Pa; at a valve
+# kink, where convergence is linear, at most the update itself: 300 Pa x 8 cm^2 = 0.24 N.
+_TOL_P = 300.0
+_MAX_NEWTON = 25
+
+
+@njit(cache=True)
+def stage_flow(y, P, o):
+    """One-way valve in parallel with its always-open disc orifices; forward drop y [Pa]."""
+    qb, gb = orifice_flow(y, P[o + K_BLEED], P[o + DPT_BLEED])
+    qv, gv = disc_valve_flow(y, P[o + DP0], P[o + COMPLIANCE], P[o + MAX_LIFT], P[o + PERIMETER],
+                             P[o + PORT_AREA], P[o + CD_SQRT])
+    return qb + qv, gb + gv
+
+
+@njit(cache=True)
+def orifice_drop(q, conductance, dp_transition):
+    """Inverse of :func:`damper.elements.orifice_flow`: pressure drop for flow ``q`` [Pa].
+
+    With ``r = (q / K)^2`` the regularised law gives ``dp^2 = r (r + sqrt(r^2 + 4 dp_t^2)) / 2``.
+    """
+    r = (q / conductance) ** 2
+    dp = math.sqrt(0.5 * r * (r + math.sqrt(r * r + 4.0 * dp_transition * dp_transition)))
+    return dp if q >= 0.0 else -dp
+
+
+@njit(cache=True)
+def passage_flow_direct(dp, P, o):
+    """Holes in series with a stage; the massless internal node set by flow continuity.
+
+    Solves ``y + dp_holes(Q_stage(y)) = dp`` for the stage drop ``y`` (node pressure =
+    downstream pressure + ``y``) with Newton's method safeguarded by bisection. The left side
+    increases strictly with ``y`` (slope ``1 + G_stage / G_holes``), so the root is unique and
+    lies between 0 and ``dp``; the inverse hole law is closed-form (:func:`orifice_drop`),
+    which keeps the iteration well conditioned whichever element dominates.
+
+    Returns
+    -------
+    (float, float, float)
+        Flow [m^3/s], series conductance dQ/d(dp) [m^3/(s Pa)], stage drop y [Pa].
+    """
+    kh = P[o + K_HOLES]
+    dpth = P[o + DPT_HOLES]
+    if kh <= 0.0:
+        return 0.0, 0.0, dp
+    if dp >= 0.0:
+        lo, hi = 0.0, dp
+    else:
+        lo, hi = dp, 0.0
+    y = 0.5 * (lo + hi)
+    tol = 1e-13 * abs(dp) + 1e-12
+    for _ in range(200):
+        qs, gs = stage_flow(y, P, o)
+        dph = orifice_drop(qs, kh, dpth)
+        f = y + dph - dp
+        if f < 0.0:
+            lo = y
+        else:
+            hi = y
+        gh = orifice_flow(dph, kh, dpth)[1]
+        y_new = y - f / (1.0 + gs / gh)
+        if not (lo < y_new < hi):
+            y_new = 0.5 * (lo + hi)
+        if abs(y_new - y) <= tol or hi - lo <= tol:
+            y = y_new
+            break
+        y = y_new
+    qs, gs = stage_flow(y, P, o)
+    gh = orifice_flow(orifice_drop(qs, kh, dpth), kh, dpth)[1]
+    g_series = gh * gs / (gh + gs) if gs > 0.0 else 0.0
+    return qs, g_series, y
+
+
+@njit(cache=True)
+def passage_flow(dp, T, passage, S):
+    """Tabulated passage characteristic Q(dp): cubic Hermite on exact values and slopes.
+
+    ``T[passage]`` holds rows (dp, Q, dQ/ddp from the left, from the right) of
+    :func:`passage_flow_direct` on a grid that is geometric in ``|dp|`` (16 nodes per decade,
+    1 mPa ... 1 GPa) with extra nodes exactly at the valve's cracking and lift-stop points,
+    where the slope jumps. Between nodes the function is smooth, so the interpolation error
+    is of order ``(0.155)^4 / 384`` relative (about 1e-6; checked in the tests). Beyond the
+    table every element is a saturated orifice and ``Q ~ sqrt(dp)`` exactly. The interval
+    found last time (``S[S_IDX0 + passage]``) starts the search.
+
+    Returns
+    -------
+    (float, float)
+        Flow [m^3/s] and dQ/d(dp) [m^3/(s Pa)].
+    """
+    n = T.shape[2]
+    xs = T[passage, 0]
+    if dp >= xs[n - 1]:
+        q_end = T[passage, 1, n - 1]
+        ratio = math.sqrt(dp / xs[n - 1])
+        return q_end * ratio, 0.5 * q_end * ratio / dp
+    if dp <= xs[0]:
+        q_end = T[passage, 1, 0]
+        ratio = math.sqrt(dp / xs[0])
+        return q_end * ratio, 0.5 * q_end * ratio / dp
+    i = int(S[S_IDX0 + passage])
+    if i < 0 or i > n - 2:
+        i = n // 2
+    if not (xs[i] <= dp < xs[i + 1]):
+        if xs[max(i - 1, 0)] <= dp < xs[i]:
+            i -= 1
+        elif i + 2 < n and xs[i + 1] <= dp < xs[i + 2]:
+            i += 1
+        else:
+            lo = 0
+            hi = n - 1
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if xs[mid] <= dp:
+                    lo = mid
+                else:
+                    hi = mid
+            i = lo
+    S[S_IDX0 + passage] = i
+    x0 = xs[i]
+    width = xs[i + 1] - x0
+    t = (dp - x0) / width
+    q0 = T[passage, 1, i]
+    q1 = T[passage, 1, i + 1]
+    m0 = T[passage, 3, i] * width
+    m1 = T[passage, 2, i + 1] * width
+    t2 = t * t
+    t3 = t2 * t
+    q = (2 * t3 - 3 * t2 + 1) * q0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * q1 + (t3 - t2) * m1
+    dq = ((6 * t2 - 6 * t) * (q0 - q1) + (3 * t2 - 4 * t + 1) * m0 + (3 * t2 - 2 * t) * m1) / width
+    return q, max(dq, 0.0)
+
+
+@njit(cache=True)
+def semi_active_flow(dp, opening, P):
+    """Semi-active bypass orifice R -> C at lagged ``opening`` in [0, 1], law (1)."""
+    if opening <= 0.0:
+        return 0.0, 0.0
+    # a smaller opening has a smaller hydraulic diameter: dp_t grows like 1/opening
+    return orifice_flow(dp, opening * P[P_SA_K], P[P_SA_DPT] / max(opening, 1e-3))
+
+
+@njit(cache=True)
+def network_flows(p_r, p_c, p_e, opening, P, T, S):
+    """Net flows R -> C and C -> E with their conductances; writes passage flows to ``S``.
+
+    Returns
+    -------
+    (float, float, float, float)
+        Q_RC [m^3/s], dQ_RC/d(p_R - p_C), Q_CE [m^3/s], dQ_CE/d(p_C - p_E).
+    """
+    q0, g0 = passage_flow(p_r - p_c, T, 0, S)
+    q1, g1 = passage_flow(p_c - p_r, T, 1, S)
+    q2, g2 = passage_flow(p_c - p_e, T, 2, S)
+    q3, g3 = passage_flow(p_e - p_c, T, 3, S)
+    qsa, gsa = semi_active_flow(p_r - p_c, opening, P)
+    S[O_Q0] = q0
+    S[O_Q0 + 1] = q1
+    S[O_Q0 + 2] = q2
+    S[O_Q0 + 3] = q3
+    S[O_QSA] = qsa
+    return q0 - q1 + qsa, g0 + g1 + gsa, q2 - q3, g2 + g3
+
+
+@njit(cache=True)
+def oil_pressure(content, volume, P):
+    """Chamber pressure from its oil content; entrained air and a vapour floor.
+
+    Equation of state of oil with an entrained-air volume fraction ``alpha0`` at ambient
+    pressure ``p0`` (isothermal bubbles, linear oil compressibility), specific volume
+    relative to ambient:
+
+    .. math:: s(p) = (1 - \\alpha_0)(1 - (p - p_0)/\\beta) + \\alpha_0 p_0 / p
+
+    The chamber of volume ``V`` holding oil content ``nu`` (its volume at ``p0``) has
+    ``nu s(p) = V``, a quadratic in ``p``. Its effective bulk modulus
+    ``beta_eff = -s / s'(p)`` falls steeply at low pressure (Merritt-type mixture). When the
+    root is below the vapour pressure the oil cannot fill the chamber: the pressure stays at
+    ``p_vap`` and the rest is a vapour-filled void that must be refilled before the pressure
+    can rise again (cavitation with memory).
+
+    Returns
+    -------
+    (float, float, float)
+        Pressure [Pa], dp/d(nu) [Pa/m^3] (0 while cavitating), void volume [m^3].
+    """
+    beta = P[P_BETA]
+    air = P[P_AIR]
+    p0 = P[P_PATM]
+    liquid = (1.0 - air) * content
+    qa = liquid / beta
+    qb = liquid * (1.0 + p0 / beta) - volume
+    qc = air * content * p0
+    disc = math.sqrt(qb * qb + 4.0 * qa * qc)
+    # qa p^2 - qb p - qc = 0; pick the cancellation-free form of the positive root
+    if qb > 0.0:
+        p = (qb + disc) / (2.0 * qa)
+    else:
+        p = 2.0 * qc / (disc - qb) if disc - qb > 0.0 else 0.0
+    p_vap = P[P_PVAP]
+    if p <= p_vap:
+        s_vap = (1.0 - air) * (1.0 - (p_vap - p0) / beta) + air * p0 / p_vap
+        return p_vap, 0.0, max(volume - content * s_vap, 0.0)
+    ds = -(1.0 - air) / beta - air * p0 / (p * p)
+    return p, -(volume / content) / (content * ds), 0.0
+
+
+@njit(cache=True)
+def gas_pressure(reserve_oil, P):
+    """Polytropic gas spring of the reserve, ``p = p_g0 (V_g0 / V_g)^n``; reserve oil taken
+    as incompressible (its air-free stiffness is 1e3 times the gas's).
+
+    Returns
+    -------
+    (float, float, float)
+        Pressure [Pa], dp/d(reserve oil) [Pa/m^3], gas volume [m^3].
+    """
+    vg = P[P_VE] - reserve_oil
+    if vg <= 0.0:
+        return math.inf, math.inf, vg
+    p = P[P_PG0] * math.exp(P[P_NPOLY] * math.log(P[P_VG0] / vg))
+    return p, P[P_NPOLY] * p / vg, vg
+
+
+@njit(cache=True)
+def rod_force(p_r, p_c, velocity, P):
+    """Rod force, tension positive (resists extension), and its friction part [N].
+
+    ``F = p_R (A_p - A_rod) - p_C A_p + p_atm A_rod + F_c tanh(v / v_s)``
+    """
+    friction = P[P_FC] * math.tanh(velocity / P[P_VS])
+    return p_r * P[P_AR] - p_c * P[P_AP] + P[P_PATM] * P[P_AROD] + friction, friction
+
+
+@njit(cache=True)
+def _hermite(x0, v0, x1, v1, dt, s):
+    """Cubic Hermite position and velocity at fraction s of a step of length dt."""
+    s2 = s * s
+    s3 = s2 * s
+    x = (2 * s3 - 3 * s2 + 1) * x0 + (s3 - 2 * s2 + s) * dt * v0 + (-2 * s3 + 3 * s2) * x1 + (s3 - s2) * dt * v1
+    v = ((6 * s2 - 6 * s) * (x0 - x1)) / dt + (3 * s2 - 4 * s + 1) * v0 + (3 * s2 - 2 * s) * v1
+    return x, v
+
+
+@njit(cache=True)
+def specific_volume(p, P):
+    """s(p) of :func:`oil_pressure`: volume at ``p`` per volume at ambient pressure [-]."""
+    air = P[P_AIR]
+    return (1.0 - air) * (1.0 - (p - P[P_PATM]) / P[P_BETA]) + air * P[P_PATM] / p
+
+
+@njit(cache=True)
+def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
+    """Newton's starting point: the oil content that continues the pressure linearly.
+
+    The content itself changes with the flow, which follows the stroke velocity; extrapolating
+    it is wrong by h^2 A a, which the oil stiffness (~1e13 Pa/m^3) turns into kPa. The
+    pressure is smooth, so it is extrapolated instead (error ~ h^2 d2p/dt2, a few Pa). A
+    cavitating chamber has a flat pressure: there the content is extrapolated.
+    """
+    predicted = pressure + d_pressure
+    if void > 0.0 or predicted <= P[P_PVAP]:
+        return content + d_content
+    return volume / specific_volume(predicted, P)
+
+
+@njit(cache=True)
+def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
+    """Residuals ``nu - nu0 + h (net outflow)`` of a substep and the pieces of their Jacobian.
+
+    ``nu0`` and ``h`` are the BDF2 history combination and effective step (see
+    :func:`_implicit_substep`)."""
+    pr, dpr, void_r = oil_pressure(nur, vr, P)
+    pc, dpc, void_c = oil_pressure(nuc, vc, P)
+    pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
+    qrc, grc, qce, gce = network_flows(pr, pc, pe, opening, P, T, S)
+    rr = nur - nur0 + h * qrc
+    rc = nuc - nuc0 - h * qrc + h * qce
+    return rr, rc, pr, dpr, pc, dpc, pe, dpe, qrc, grc, qce, gce
+
+
+@njit(cache=True)
+def _implicit_substep(S, P, T, x, v, h, opening):
+    """One BDF2 substep of the two chamber contents; False if Newton fails.
+
+    Unknowns nu_R, nu_C at the end of the substep (the reserve holds the rest of the fixed
+    oil fill, so oil is conserved by construction). The variable-step BDF2 formula
+    (L-stable, second order; step ratio w = h / h_prev; w = 0 gives implicit Euler, used
+    for the first substep after a reset) reads
+
+        nu - a1 nu^n + a2 nu^(n-1) + b h Q_out(nu) = 0,
+        a1 = (1 + w)^2 / (1 + 2w),  a2 = w^2 / (1 + 2w),  b = (1 + w) / (1 + 2w),
+
+    with ``Q_out = Q_RC`` for R and ``Q_CE - Q_RC`` for C, all pressures evaluated at the
+    new contents and the new chamber volumes ``V_R = V_R0 - (A_p - A_rod) x``,
+    ``V_C = V_C0 + A_p x``.
+
+    Newton's method starts from the contents that continue each pressure linearly. Orifice
+    flows grow like sqrt(dp), on which plain Newton steps overshoot across dp = 0 and can
+    cycle; a backtracking line search on the pressure-scaled residual norm (Armijo rule)
+    prevents that. It stops when the pressure-equivalent of the next update is below ``_TOL_P``
+    in every chamber and in the reserve; that update is applied with the flows of the last
+    evaluation (they differ from the final ones by less than the tolerance).
+    """
+    vr = P[P_VR0] - P[P_AR] * x
+    vc = P[P_VC0] + P[P_AP] * x
+    scale_r = P[P_BETA] / vr  # residual [m^3] -> pressure-equivalent [Pa]
+    scale_c = P[P_BETA] / vc
+    w = h / S[S_H_PREV] if S[S_H_PREV] > 0.0 else 0.0
+    a1 = (1.0 + w) * (1.0 + w) / (1.0 + 2.0 * w)
+    a2 = w * w / (1.0 + 2.0 * w)
+    h_bdf = h * (1.0 + w) / (1.0 + 2.0 * w)
+    nur_now = S[S_NUR]
+    nuc_now = S[S_NUC]
+    nur0 = a1 * nur_now - a2 * S[S_NUR_PREV]
+    nuc0 = a1 * nuc_now - a2 * S[S_NUC_PREV]
+    nur = _predict_content(nur_now, S[S_DNUR], S[O_PR], S[S_DPR], S[O_VOIDR], vr, P)
+    nuc = _predict_content(nuc_now, S[S_DNUC], S[O_PC], S[S_DPC], S[O_VOIDC], vc, P)
+    if nur <= 0.0 or nuc <= 0.0 or P[P_NUTOT] - nur - nuc <= 0.0:
+        nur = nur_now
+        nuc = nuc_now
+    rr, rc, pr, dpr, pc, dpc, pe, dpe, qrc, grc, qce, gce = _residual(
+        S, P, T, nur, nuc, nur0, nuc0, vr, vc, h_bdf, opening)
+    if not math.isfinite(pe):
+        return False
+    merit = (rr * scale_r) ** 2 + (rc * scale_c) ** 2
+    converged = False
+    evaluations = 1
+    for _ in range(_MAX_NEWTON):
+        j11 = 1.0 + h_bdf * grc * dpr
+        j12 = -h_bdf * grc * dpc
+        j21 = -h_bdf * grc * dpr + h_bdf * gce * dpe
+        j22 = 1.0 + h_bdf * grc * dpc + h_bdf * gce * (dpc + dpe)
+        det = j11 * j22 - j12 * j21
+        d_r = (-rr * j22 + rc * j12) / det
+        d_c = (-rc * j11 + rr * j21) / det
+        if not (math.isfinite(d_r) and math.isfinite(d_c)):
+            return False
+        if abs(d_r) * dpr <= _TOL_P and abs(d_c) * dpc <= _TOL_P and abs(d_r + d_c) * dpe <= _TOL_P:
+            nur += d_r
+            nuc += d_c
+            converged = True
+            break
+        step = 1.0
+        for _ls in range(12):
+            nur_t = nur + step * d_r
+            nuc_t = nuc + step * d_c
+            if nur_t > 0.0 and nuc_t > 0.0 and P[P_NUTOT] - nur_t - nuc_t > 0.0:
+                rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t = _residual(
+                    S, P, T, nur_t, nuc_t, nur0, nuc0, vr, vc, h_bdf, opening)
+                evaluations += 1
+                merit_t = (rr_t * scale_r) ** 2 + (rc_t * scale_c) ** 2
+                if math.isfinite(pe_t) and merit_t <= (1.0 - 1e-4 * step) * merit:
+                    break
+            step *= 0.5
+        else:
+            return False
+        nur, nuc = nur_t, nuc_t
+        rr, rc, pr, dpr, pc, dpc, pe, dpe = rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t
+        qrc, grc, qce, gce = qrc_t, grc_t, qce_t, gce_t
+        merit = merit_t
+    if not converged:
+        return False
+    pr, dpr, void_r = oil_pressure(nur, vr, P)
+    pc, dpc, void_c = oil_pressure(nuc, vc, P)
+    pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
+    force, friction = rod_force(pr, pc, v, P)
+    power = qrc * (pr - pc) + qce * (pc - pe) + friction * v
+    S[S_DNUR] = nur - nur_now
+    S[S_DNUC] = nuc - nuc_now
+    S[S_NUR_PREV] = nur_now
+    S[S_NUC_PREV] = nuc_now
+    S[S_H_PREV] = h
+    S[S_DPR] = pr - S[O_PR]
+    S[S_DPC] = pc - S[O_PC]
+    S[S_NUR] = nur
+    S[S_NUC] = nuc
+    S[S_EDISS] += h * power
+    S[O_PR] = pr
+    S[O_PC] = pc
+    S[O_PE] = pe
+    S[O_VOIDR] = void_r
+    S[O_VOIDC] = void_c
+    S[O_VG] = vg
+    S[O_FORCE] = force
+    S[O_FFRIC] = friction
+    S[O_POWER] = power
+    S[O_NEWTON] += evaluations
+    return True
+
+
+@njit(cache=True)
+def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
+    """Advance the dynamic damper over a host step ending at (x1, v1); return the force.
+
+    The stroke between the previous sample (stored in ``S``) and the new one is the cubic
+    Hermite curve through both positions and velocities. The step is cut into
+    ``ceil(dt / max_substep)`` equal implicit-Euler substeps; if Newton's method fails in any
+    of them the whole step is redone with twice as many (up to 2^8 times). The semi-active
+    opening follows the command with the exact solution of its first-order lag.
+
+    Returns NaN when the position is outside the admissible range or no substep count
+    succeeds; the Python wrapper turns that into an error that names the input.
+    """
+    if not (P[P_XLO] <= x1 <= P[P_XHI]) or not math.isfinite(v1):
+        return math.nan
+    x0 = S[S_X]
+    v0 = S[S_V]
+    saved_nur = S[S_NUR]
+    saved_nuc = S[S_NUC]
+    saved_dnur = S[S_DNUR]
+    saved_dnuc = S[S_DNUC]
+    saved_u = S[S_U]
+    saved_e = S[S_EDISS]
+    saved_hist = S[S_NUR_PREV], S[S_NUC_PREV], S[S_H_PREV], S[S_DPR], S[S_DPC]
+    saved_p = S[O_PR], S[O_PC], S[O_VOIDR], S[O_VOIDC]
+    n = max(1, int(math.ceil(dt / max_substep - 1e-9)))
+    for _attempt in range(9):
+        h = dt / n
+        decay = math.exp(-h / P[P_SA_TAU])
+        ok = True
+        S[O_NEWTON] = 0.0
+        for k in range(1, n + 1):
+            x, v = _hermite(x0, v0, x1, v1, dt, k / n)
+            S[S_U] = command + (S[S_U] - command) * decay
+            if not _implicit_substep(S, P, T, x, v, h, S[S_U]):
+                ok = False
+                break
+        if ok:
+            S[S_X] = x1
+            S[S_V] = v1
+            S[O_SUBSTEPS] = n
+            return S[O_FORCE]
+        S[S_NUR] = saved_nur
+        S[S_NUC] = saved_nuc
+        S[S_DNUR] = 0.0
+        S[S_DNUC] = 0.0
+        S[S_U] = saved_u
+        S[S_EDISS] = saved_e
+        S[S_NUR_PREV], S[S_NUC_PREV], S[S_H_PREV], S[S_DPR], S[S_DPC] = saved_hist
+        S[O_PR], S[O_PC], S[O_VOIDR], S[O_VOIDC] = saved_p
+        n *= 2
+    S[S_DNUR] = saved_dnur
+    S[S_DNUC] = saved_dnuc
+    return math.nan
+
+
+# ---- quasi-static fidelity ---------------------------------------------------------
+
+
+@njit(cache=True)
+def _branch(which, dp, opening, T, P, S):
+    """Net flow of the piston (which=0, R -> C vs p_R - p_C) or base (which=1, C -> E)."""
+    if which == 0:
+        q0, g0 = passage_flow(dp, T, 0, S)
+        q1, g1 = passage_flow(-dp, T, 1, S)
+        qs, gs = semi_active_flow(dp, opening, P)
+        return q0 - q1 + qs, g0 + g1 + gs
+    q2, g2 = passage_flow(dp, T, 2, S)
+    q3, g3 = passage_flow(-dp, T, 3, S)
+    return q2 - q3, g2 + g3
+
+
+@njit(cache=True)
+def _balance(which, p, target, p_vap, opening, T, P, S):
+    """Residual and slope of a flow balance; the residual decreases with the unknown ``p``.
+
+    * which 0, piston, p = p_R - p_C: ``target - Q_RC(p)``
+    * which 1, base, p = p_C - p_E: ``target - Q_CE(p)``
+    * which 2, R cavitating at ``p_vap``, p = p_C (``p_E`` in ``S[O_PE]``):
+      ``Q_RC(p_vap - p) - Q_CE(p - p_E) - target``
+    """
+    if which == 0:
+        q, g = _branch(0, p, opening, T, P, S)
+        return target - q, -g
+    if which == 1:
+        q, g = _branch(1, p, opening, T, P, S)
+        return target - q, -g
+    q1, g1 = _branch(0, p_vap - p, opening, T, P, S)
+    q2, g2 = _branch(1, p - S[O_PE], opening, T, P, S)
+    return q1 - q2 - target, -(g1 + g2)
+
+
+@njit(cache=True)
+def _solve_balance(which, target, p_vap, opening, T, P, S, lower):
+    """Root ``p >= lower`` of a decreasing balance: bracket by growing steps, then
+    Newton's method safeguarded by bisection. Returns ``lower`` if the balance is already
+    negative there (the flow cannot be reached from above ``lower``)."""
+    p = max(0.0, lower)
+    r = _balance(which, p, target, p_vap, opening, T, P, S)[0]
+    width = 1e4
+    if r > 0.0:
+        lo = p
+        hi = p + width
+        while _balance(which, hi, target, p_vap, opening, T, P, S)[0] > 0.0 and hi < 1e12:
+            lo = hi
+            width *= 4.0
+            hi = lo + width
+    else:
+        hi = p
+        if lower > -math.inf:
+            return lower
+        lo = p - width
+        while _balance(which, lo, target, p_vap, opening, T, P, S)[0] <= 0.0 and lo > -1e12:
+            hi = lo
+            width *= 4.0
+            lo = hi - width
+    p = 0.5 * (lo + hi)
+    scale = abs(target) + 1e-12
+    for _ in range(200):
+        r, dr = _balance(which, p, target, p_vap, opening, T, P, S)
+        if r > 0.0:
+            lo = p
+        else:
+            hi = p
+        if abs(r) <= 1e-11 * scale or hi - lo <= 1e-9 * (abs(p) + 1.0):
+            break
+        p_new = p - r / dr if dr < 0.0 else 0.5 * (lo + hi)
+        if not (lo < p_new < hi):
+            p_new = 0.5 * (lo + hi)
+        p = p_new
+    return p
+
+
+@njit(cache=True)
+def quasi_static_step(S, P, T, x1, v1, dt, command):
+    """Quasi-static damper: incompressible oil, algebraic flow balance at (x1, v1).
+
+    The rod volume sets the gas volume, ``V_g = V_g0 + A_rod x``, hence ``p_E``. The base
+    must pass ``Q_CE = -A_rod v`` (fixes ``p_C``) and the piston ``Q_RC = (A_p - A_rod) v``
+    (fixes ``p_R``). A chamber whose pressure would fall below the vapour pressure is held
+    there (R cavitating in compression: C's balance is then solved with ``p_R = p_vap``).
+    There is no void memory: the force recovers as soon as the motion reverses.
+    Dissipated energy is integrated with the trapezoidal rule over host steps.
+    """
+    if not (P[P_XLO] <= x1 <= P[P_XHI]) or not math.isfinite(v1):
+        return math.nan
+    S[S_U] = command + (S[S_U] - command) * math.exp(-dt / P[P_SA_TAU])
+    u = S[S_U]
+    vg = P[P_VG0] + P[P_AROD] * x1
+    pe = P[P_PG0] * math.exp(P[P_NPOLY] * math.log(P[P_VG0] / vg))
+    S[O_PE] = pe
+    p_vap = P[P_PVAP]
+    pc = pe + _solve_balance(1, -P[P_AROD] * v1, p_vap, u, T, P, S, -math.inf)
+    pc = max(pc, p_vap)
+    pr = pc + _solve_balance(0, P[P_AR] * v1, p_vap, u, T, P, S, -math.inf)
+    if pr < p_vap:
+        pr = p_vap
+        # C's outflow A_p |v| splits into the piston (to the cavitating R) and the base
+        pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap)
+    qrc, grc, qce, gce = network_flows(pr, pc, pe, u, P, T, S)
+    force, friction = rod_force(pr, pc, v1, P)
+    power = qrc * (pr - pc) + qce * (pc - pe) + friction * v1
+    S[S_EDISS] += 0.5 * dt * (power + S[O_POWER])
+    S[S_X] = x1
+    S[S_V] = v1
+    S[O_PR] = pr
+    S[O_PC] = pc
+    S[O_VG] = vg
+    S[O_FORCE] = force
+    S[O_FFRIC] = friction
+    S[O_POWER] = power
+    S[O_SUBSTEPS] = 1.0
+    return force
+
+
+# ---- entry points on one buffer [S | P | T] (one array: a cheaper call from Python) ----
+
+
+@njit(cache=True)
+def _views(buf):
+    p0 = S_SIZE
+    t0 = S_SIZE + P_SIZE
+    P = buf[p0:t0]
+    n = int(P[P_TABLE_N])
+    return buf[:p0], P, buf[t0:t0 + 16 * n].reshape((4, 4, n))
+
+
+@njit(cache=True)
+def dynamic_step_buffer(buf, x1, v1, dt, command):
+    """:func:`dynamic_step` on a packed buffer; NaN also for dt <= 0 or command outside [0, 1]."""
+    if not (dt > 0.0 and 0.0 <= command <= 1.0):
+        return math.nan
+    S, P, T = _views(buf)
+    return dynamic_step(S, P, T, x1, v1, dt, command, P[P_MAX_SUBSTEP])
+
+
+@njit(cache=True)
+def quasi_static_step_buffer(buf, x1, v1, dt, command):
+    """:func:`quasi_static_step` on a packed buffer; NaN also for bad dt or command."""
+    if not (dt > 0.0 and 0.0 <= command <= 1.0):
+        return math.nan
+    S, P, T = _views(buf)
+    return quasi_static_step(S, P, T, x1, v1, dt, command)

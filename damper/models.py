@@ -1,0 +1,591 @@
+"""The dampers: dynamic and quasi-static hydraulic twin-tube models and a linear reference.
+
+Sign convention (used everywhere in this project)
+-------------------------------------------------
+* Position ``x`` [m]: damper length change from mid-stroke, **positive in extension**
+  (rebound); the travel is ``-stroke/2 <= x <= +stroke/2``.
+* Velocity ``v = dx/dt`` [m/s]: positive in rebound, negative in compression (bump).
+* Force ``F`` [N]: the axial force the rod carries, **positive in tension**. A passive damper
+  resists motion, so ``F v > 0`` apart from the gas force, which is always a push
+  (``F_gas = -(p_gas - p_atm) A_rod < 0``).
+
+Rod force (from the pressures on the piston and the rod end):
+
+.. math:: F = p_R (A_p - A_{rod}) - p_C A_p + p_{atm} A_{rod} + F_c \\tanh(v / v_s)
+
+The hydraulic network (paper Fig. 4, read as two passages per valve assembly)::
+
+        R --circular holes--(n0)--[rebound valve | rebound-disc orifices]--> C
+        C --rectangular holes--(n1)--[by-pass valve | by-pass-disc orifices]--> R
+        C --circular base holes--(n2)--[compression disc | its orifices]--> E
+        E --rectangular base holes--(n3)--[check valve | check-disc orifices]--> C
+        R <--semi-active bypass orifice (command u in [0, 1], lagged)--> C
+
+Valves are one-way in the direction of the arrow; holes and disc orifices pass both ways.
+Each node ``n_k`` is a massless cavity whose pressure follows from flow continuity.
+
+All models share one interface: ``step(position, velocity, dt, command=0.0) -> force``
+advances the model over a host step of length ``dt`` that ends at the given position and
+velocity; ``reset``, ``copy``, ``force``, ``pressures``, ``flows`` and ``readout`` complete it.
+"""
+
+from __future__ import annotations
+
+import copy as _copy
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import _kernels as k
+from .elements import disc_valve_flow, orifice_flow, orifice_transition_pressure, plate_compliance
+from .parameters import ATMOSPHERIC_PRESSURE, CircularHoles, DamperParameters, RectangularHoles, preset
+
+__all__ = [
+    "DEFAULT_MAX_SUBSTEP",
+    "Damper",
+    "DynamicDamper",
+    "LinearDamper",
+    "QuasiStaticDamper",
+    "FIDELITIES",
+    "make_damper",
+    "pack_parameters",
+]
+
+DEFAULT_MAX_SUBSTEP = 5e-4
+"""Default longest BDF2 substep of the dynamic model [s] (2 substeps per 1 ms host step;
+loop shapes within 0.6 % of a 10 us reference up to 30 Hz, see tests/test_dynamic.py)."""
+
+PASSAGES = ("rebound", "bypass", "compression", "intake")
+"""Names of the four passages, in kernel order."""
+
+_POSITION_MARGIN = 0.9
+"""The model accepts positions up to 90 % of each chamber's length (bump stops end the
+travel at stroke/2 in a car; this margin only keeps the chamber volumes positive)."""
+
+
+def _holes(h: CircularHoles | RectangularHoles, oil) -> tuple[float, float]:
+    """Conductance K and transition pressure of a hole set (law (1))."""
+    if h.count == 0:
+        return 0.0, 1.0
+    if isinstance(h, RectangularHoles):
+        area = h.width * h.height
+        d_h = 2.0 * h.width * h.height / (h.width + h.height)
+    else:
+        area = 0.25 * math.pi * h.diameter**2
+        d_h = h.diameter
+    conductance = h.discharge_coefficient * h.count * area * math.sqrt(2.0 / oil.density)
+    dpt = orifice_transition_pressure(
+        density=oil.density, kinematic_viscosity=oil.kinematic_viscosity,
+        discharge_coefficient=h.discharge_coefficient, hydraulic_diameter=d_h,
+        critical_reynolds=oil.critical_reynolds,
+    )
+    return conductance, dpt
+
+
+def _passage_block(holes, bleed, valve, oil) -> list[float]:
+    kh, dh = _holes(holes, oil)
+    kb, db = _holes(bleed, oil)
+    if hasattr(valve, "spring_rate"):
+        dp0 = valve.spring_preload / valve.disc_area
+        compliance = valve.disc_area / valve.spring_rate
+        max_lift = valve.max_lift
+        perimeter = valve.seat_perimeter
+    else:
+        dp0 = valve.preload_pressure
+        compliance = plate_compliance(
+            outer_radius=valve.outer_radius, inner_radius=valve.inner_radius, thickness=valve.thickness,
+            youngs_modulus=valve.youngs_modulus, poisson_ratio=valve.poisson_ratio, shim_count=valve.shim_count,
+        )
+        max_lift = valve.max_deflection
+        perimeter = 2.0 * math.pi * valve.outer_radius  # the disc lifts off its outer seat
+    cd_sqrt = valve.discharge_coefficient * math.sqrt(2.0 / oil.density)
+    return [kh, dh, kb, db, dp0, compliance, max_lift, perimeter, valve.port_area, cd_sqrt]
+
+
+def chamber_geometry(params: DamperParameters) -> dict[str, float]:
+    """Areas and volumes at mid-stroke derived from the geometry [m^2, m^3]."""
+    g = params.geometry
+    a_p = 0.25 * math.pi * g.bore**2
+    a_rod = 0.25 * math.pi * g.rod_diameter**2
+    return {
+        "piston_area": a_p,
+        "rod_area": a_rod,
+        "annulus_area": a_p - a_rod,
+        "rebound_volume": (a_p - a_rod) * g.rebound_chamber_length,
+        "compression_volume": a_p * g.compression_chamber_length,
+        "reserve_volume": 0.25 * math.pi * (g.reserve_tube_inner_diameter**2 - g.pressure_tube_outer_diameter**2)
+        * g.reserve_length,
+    }
+
+
+TABLE_DECADES = (-3, 9)
+"""Range of |dp| the passage tables cover: 1 mPa ... 1 GPa."""
+TABLE_PER_DECADE = 16
+
+
+def _valve_kinks(P: np.ndarray, o: int) -> list[float]:
+    """Total passage drops [Pa] where the valve cracks and where it reaches its stop."""
+    kh, dph = P[o + k.K_HOLES], P[o + k.DPT_HOLES]
+    if kh <= 0.0:
+        return []
+    out = []
+    for y in (P[o + k.DP0], P[o + k.DP0] + P[o + k.MAX_LIFT] / P[o + k.COMPLIANCE]):
+        if y > 0.0:
+            q = k.stage_flow(y, P, o)[0]
+            out.append(y + k.orifice_drop(q, kh, dph))
+    return out
+
+
+def build_passage_tables(P: np.ndarray) -> np.ndarray:
+    """Tabulate the four passage characteristics for :func:`damper._kernels.passage_flow`.
+
+    Returns
+    -------
+    ndarray, shape (4, 4, n)
+        For each passage the rows dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right.
+    """
+    lo, hi = TABLE_DECADES
+    magnitudes = np.logspace(lo, hi, (hi - lo) * TABLE_PER_DECADE + 1)
+    base = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
+    grids = []
+    for i in range(4):
+        o = k.PASSAGE0 + i * k.PASSAGE_SIZE
+        kinks = [x for x in _valve_kinks(P, o) if magnitudes[0] < x < magnitudes[-1]]
+        grid = np.unique(np.concatenate([base, kinks]))
+        # drop nodes closer than 1e-9 relative to a kink (zero-width intervals)
+        keep = np.ones(grid.size, bool)
+        for x in kinks:
+            near = np.abs(grid - x) < 1e-9 * abs(x)
+            near[np.argmin(np.abs(grid - x))] = False
+            keep &= ~near
+        grids.append((grid[keep], set(kinks)))
+    n = max(g.size for g, _ in grids)
+    T = np.empty((4, 4, n))
+    for i, (grid, kinks) in enumerate(grids):
+        while grid.size < n:  # pad with the geometric midpoint of the widest positive interval
+            pos = grid[grid > 0]
+            j = int(np.argmax(pos[1:] / pos[:-1]))
+            grid = np.sort(np.append(grid, math.sqrt(pos[j] * pos[j + 1])))
+        o = k.PASSAGE0 + i * k.PASSAGE_SIZE
+        for j, dp in enumerate(grid):
+            q, g, _ = k.passage_flow_direct(dp, P, o)
+            T[i, 0, j], T[i, 1, j] = dp, q
+            if dp in kinks:
+                eps = 1e-10 * abs(dp)
+                T[i, 2, j] = k.passage_flow_direct(dp - eps, P, o)[1]
+                T[i, 3, j] = k.passage_flow_direct(dp + eps, P, o)[1]
+            else:
+                T[i, 2, j] = T[i, 3, j] = g
+    return T
+
+
+def pack_parameters(params: DamperParameters) -> np.ndarray:
+    """Flatten a parameter set into the float64 array the compiled kernels read."""
+    geo = chamber_geometry(params)
+    oil, gas, pv, bv = params.oil, params.gas, params.piston, params.base
+    P = np.zeros(k.P_SIZE)
+    P[k.P_RHO] = oil.density
+    P[k.P_PATM] = ATMOSPHERIC_PRESSURE
+    P[k.P_PVAP] = oil.vapour_pressure
+    P[k.P_BETA] = oil.bulk_modulus
+    P[k.P_AIR] = oil.air_fraction
+    P[k.P_AP] = geo["piston_area"]
+    P[k.P_AROD] = geo["rod_area"]
+    P[k.P_AR] = geo["annulus_area"]
+    P[k.P_VR0] = geo["rebound_volume"]
+    P[k.P_VC0] = geo["compression_volume"]
+    P[k.P_VE] = geo["reserve_volume"]
+    P[k.P_VG0] = gas.volume
+    P[k.P_PG0] = gas.charge_pressure
+    P[k.P_NPOLY] = gas.polytropic_exponent
+    P[k.P_FC] = params.friction.coulomb_force
+    P[k.P_VS] = params.friction.velocity_scale
+    sa = params.semi_active
+    if sa.max_area > 0.0:
+        P[k.P_SA_K] = sa.discharge_coefficient * sa.max_area * math.sqrt(2.0 / oil.density)
+        P[k.P_SA_DPT] = orifice_transition_pressure(
+            density=oil.density, kinematic_viscosity=oil.kinematic_viscosity,
+            discharge_coefficient=sa.discharge_coefficient,
+            hydraulic_diameter=math.sqrt(4.0 * sa.max_area / math.pi), critical_reynolds=oil.critical_reynolds,
+        )
+    else:
+        P[k.P_SA_DPT] = 1.0
+    P[k.P_SA_TAU] = sa.time_constant
+    # the oil fill: every chamber at the charge pressure at mid-stroke
+    s0 = k.specific_volume(gas.charge_pressure, P)
+    P[k.P_NUTOT] = (geo["rebound_volume"] + geo["compression_volume"]) / s0 + geo["reserve_volume"] - gas.volume
+    g = params.geometry
+    P[k.P_XLO] = -_POSITION_MARGIN * g.compression_chamber_length
+    P[k.P_XHI] = _POSITION_MARGIN * g.rebound_chamber_length
+    blocks = [
+        _passage_block(pv.circular_holes, pv.rebound_disc_orifices, pv.rebound_valve, oil),
+        _passage_block(pv.rectangular_holes, pv.bypass_disc_orifices, pv.bypass_valve, oil),
+        _passage_block(bv.circular_holes, bv.compression_disc_orifices, bv.compression_valve, oil),
+        _passage_block(bv.rectangular_holes, bv.check_disc_orifices, bv.check_valve, oil),
+    ]
+    for i, block in enumerate(blocks):
+        o = k.PASSAGE0 + i * k.PASSAGE_SIZE
+        P[o:o + k.PASSAGE_SIZE] = block
+    return P
+
+
+class Damper:
+    """Common interface of every damper model (see the module docstring for signs)."""
+
+    params: DamperParameters | None
+
+    def reset(self, position: float = 0.0, velocity: float = 0.0, command: float = 0.0) -> None:
+        """Return to rest (static equilibrium) at ``position`` [m]."""
+        raise NotImplementedError
+
+    def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
+        """Advance over a step of ``dt`` [s] ending at ``position`` [m], ``velocity`` [m/s].
+
+        ``command`` in [0, 1] opens the semi-active bypass (0: passive). Returns the rod
+        force at the end of the step [N], tension positive.
+        """
+        raise NotImplementedError
+
+    def copy(self) -> "Damper":
+        """An independent copy with the same state."""
+        return _copy.deepcopy(self)
+
+    @property
+    def force(self) -> float:
+        """Rod force at the end of the last step [N]."""
+        raise NotImplementedError
+
+    @property
+    def dissipated_energy(self) -> float:
+        """Energy turned into heat since the last reset [J]."""
+        raise NotImplementedError
+
+
+def _check_step_inputs(model: "Damper", position: float, velocity: float, dt: float, command: float) -> None:
+    """Raise a clear error for the input that made a step fail (off the hot path)."""
+    for name, value in (("position", position), ("velocity", velocity), ("dt", dt), ("command", command)):
+        if not math.isfinite(value):
+            raise ValueError(f"{type(model).__name__}.step: {name} = {value!r} is not finite")
+    if dt <= 0.0:
+        raise ValueError(f"{type(model).__name__}.step: dt = {dt!r} s must be > 0")
+    if not 0.0 <= command <= 1.0:
+        raise ValueError(f"{type(model).__name__}.step: command = {command!r} must be in [0, 1]")
+    lo, hi = getattr(model, "position_limits", (-math.inf, math.inf))
+    if not lo <= position <= hi:
+        raise ValueError(
+            f"{type(model).__name__}.step: position = {position!r} m is outside the admissible range "
+            f"[{lo:.4g}, {hi:.4g}] m of this damper"
+        )
+
+
+class _Hydraulic(Damper):
+    """Shared state handling of the two hydraulic fidelities."""
+
+    fidelity = ""
+
+    def __init__(self, params: DamperParameters | None = None, max_substep: float = DEFAULT_MAX_SUBSTEP) -> None:
+        self.params = preset() if params is None else params
+        P = pack_parameters(self.params)
+        T = build_passage_tables(P)
+        P[k.P_TABLE_N] = T.shape[2]
+        P[k.P_MAX_SUBSTEP] = max_substep
+        # one buffer [state | parameters | tables]: the compiled step takes a single array
+        self._buf = np.concatenate([np.zeros(k.S_SIZE), P, T.ravel()])
+        self._make_views()
+        self.reset()
+
+    def _make_views(self) -> None:
+        n = int(self._buf[k.S_SIZE + k.P_TABLE_N])
+        self._S = self._buf[:k.S_SIZE]
+        self._P = self._buf[k.S_SIZE:k.S_SIZE + k.P_SIZE]
+        self._T = self._buf[k.S_SIZE + k.P_SIZE:].reshape(4, 4, n)
+
+    def copy(self) -> "_Hydraulic":
+        """An independent copy with the same state (parameters are immutable and shared)."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new._buf = self._buf.copy()
+        new._make_views()
+        return new
+
+    @property
+    def position_limits(self) -> tuple[float, float]:
+        """Admissible positions [m] (a little beyond the travel, never an empty chamber)."""
+        return float(self._P[k.P_XLO]), float(self._P[k.P_XHI])
+
+    def static_pressure(self, position: float = 0.0) -> float:
+        """Pressure of all chambers at rest at ``position`` [Pa]: the gas pressure after the
+        rod volume has moved the oil, with the oil fill fixed."""
+        P = self._P
+        oil = self.params.oil
+        vr = P[k.P_VR0] - P[k.P_AR] * position
+        vc = P[k.P_VC0] + P[k.P_AP] * position
+
+        def fill_error(p: float) -> float:
+            s = k.specific_volume(p, P)
+            reserve_oil = P[k.P_NUTOT] - (vr + vc) / s
+            vg = P[k.P_VE] - reserve_oil
+            return P[k.P_PG0] * (P[k.P_VG0] / vg) ** P[k.P_NPOLY] - p
+
+        return brentq(fill_error, 0.2 * P[k.P_PG0], 5.0 * P[k.P_PG0], xtol=1e-6)
+
+    def reset(self, position: float = 0.0, velocity: float = 0.0, command: float = 0.0) -> None:
+        lo, hi = self.position_limits
+        if not (math.isfinite(position) and lo <= position <= hi):
+            raise ValueError(f"reset: position = {position!r} m is outside [{lo:.4g}, {hi:.4g}] m")
+        if not 0.0 <= command <= 1.0:
+            raise ValueError(f"reset: command = {command!r} must be in [0, 1]")
+        P, S = self._P, self._S
+        S[:] = 0.0
+        p = self.static_pressure(position)
+        s = k.specific_volume(p, P)
+        vr = P[k.P_VR0] - P[k.P_AR] * position
+        vc = P[k.P_VC0] + P[k.P_AP] * position
+        S[k.S_NUR] = vr / s
+        S[k.S_NUC] = vc / s
+        S[k.S_X] = position
+        S[k.S_V] = velocity
+        S[k.S_U] = command
+        S[k.O_PR] = S[k.O_PC] = S[k.O_PE] = p
+        S[k.O_VG] = P[k.P_VE] - (P[k.P_NUTOT] - S[k.S_NUR] - S[k.S_NUC])
+        S[k.O_FFRIC] = P[k.P_FC] * math.tanh(velocity / P[k.P_VS])
+        S[k.O_FORCE] = p * P[k.P_AR] - p * P[k.P_AP] + P[k.P_PATM] * P[k.P_AROD] + S[k.O_FFRIC]
+
+    @property
+    def force(self) -> float:
+        return float(self._S[k.O_FORCE])
+
+    @property
+    def dissipated_energy(self) -> float:
+        return float(self._S[k.S_EDISS])
+
+    @property
+    def command_opening(self) -> float:
+        """Lagged opening of the semi-active bypass [-]."""
+        return float(self._S[k.S_U])
+
+    @property
+    def pressures(self) -> dict[str, float]:
+        """Absolute pressures [Pa]: chambers and the four internal nodes."""
+        S = self._S
+        pr, pc, pe = float(S[k.O_PR]), float(S[k.O_PC]), float(S[k.O_PE])
+        downstream = (pc, pr, pe, pc)
+        drops = (pr - pc, pc - pr, pc - pe, pe - pc)
+        out = {"rebound": pr, "compression": pc, "reserve": pe}
+        for i, name in enumerate(PASSAGES):
+            y = k.passage_flow_direct(drops[i], self._P, k.PASSAGE0 + i * k.PASSAGE_SIZE)[2]
+            out[f"{name}_node"] = downstream[i] + y
+        return out
+
+    @property
+    def flows(self) -> dict[str, float]:
+        """Volume flows [m^3/s], each positive in its passage's forward direction.
+
+        ``rebound`` R->C, ``bypass`` C->R, ``compression`` C->E, ``intake`` E->C (each the
+        whole passage), ``*_valve`` and ``*_orifices`` its valve and disc-orifice parts,
+        ``semi_active`` R->C.
+        """
+        S, P = self._S, self._P
+        pr, pc, pe = S[k.O_PR], S[k.O_PC], S[k.O_PE]
+        drops = (pr - pc, pc - pr, pc - pe, pe - pc)
+        out = {}
+        for i, name in enumerate(PASSAGES):
+            o = k.PASSAGE0 + i * k.PASSAGE_SIZE
+            y = k.passage_flow_direct(drops[i], P, o)[2]
+            out[name] = float(S[k.O_Q0 + i])
+            out[f"{name}_valve"] = disc_valve_flow(y, *P[o + k.DP0:o + k.CD_SQRT + 1])[0]
+            out[f"{name}_orifices"] = orifice_flow(y, P[o + k.K_BLEED], P[o + k.DPT_BLEED])[0]
+        out["semi_active"] = float(S[k.O_QSA])
+        return out
+
+    @property
+    def readout(self) -> dict[str, float]:
+        """Everything at once: force, pressures, flows, voids, gas volume, power, counters."""
+        S = self._S
+        out = {"force": self.force, "friction": float(S[k.O_FFRIC]), "power": float(S[k.O_POWER]),
+               "dissipated_energy": self.dissipated_energy, "opening": self.command_opening,
+               "gas_volume": float(S[k.O_VG]), "void_rebound": float(S[k.O_VOIDR]),
+               "void_compression": float(S[k.O_VOIDC]), "newton_iterations": float(S[k.O_NEWTON]),
+               "substeps": float(S[k.O_SUBSTEPS])}
+        out.update({f"p_{n}": v for n, v in self.pressures.items()})
+        out.update({f"q_{n}": v for n, v in self.flows.items()})
+        return out
+
+    def oil_content(self) -> dict[str, float]:
+        """Oil in each chamber as its volume at ambient pressure [m^3] (R, C, reserve)."""
+        S, P = self._S, self._P
+        return {"rebound": float(S[k.S_NUR]), "compression": float(S[k.S_NUC]),
+                "reserve": float(P[k.P_NUTOT] - S[k.S_NUR] - S[k.S_NUC])}
+
+
+class DynamicDamper(_Hydraulic):
+    """Hydraulic twin-tube damper with compressible oil: chamber pressures are states.
+
+    The oil contents of R and C are integrated by the variable-step BDF2 formula (L-stable
+    and second order, so a stiff hydraulic network and a host step of 0.1-2 ms are no
+    trouble) with its own substeps of at most ``max_substep``; Newton's method with a line
+    search solves each substep. Each passage, with its massless internal node, is a static
+    element of its pressure drop; its characteristic is solved exactly once per parameter set
+    and tabulated for the hot path (:func:`damper._kernels.passage_flow`). The reserve holds
+    the rest of the fixed oil fill, so oil is conserved by construction. Compressibility (entrained air) gives the lag and
+    hysteresis of a real damper; a vapour void gives cavitation with memory.
+
+    Parameters
+    ----------
+    params : DamperParameters, optional
+        Defaults to the ``passenger_car`` preset.
+    max_substep : float, optional
+        Longest BDF2 substep [s] (default 0.5 ms).
+    """
+
+    fidelity = "dynamic"
+
+    def __init__(self, params: DamperParameters | None = None, *, max_substep: float = DEFAULT_MAX_SUBSTEP) -> None:
+        if not (math.isfinite(max_substep) and max_substep > 0.0):
+            raise ValueError(f"max_substep = {max_substep!r} s must be > 0")
+        self.max_substep = float(max_substep)
+        super().__init__(params, max_substep)
+        self._step = k.dynamic_step_buffer
+
+    def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
+        force = self._step(self._buf, position, velocity, dt, command)
+        if force != force:
+            _check_step_inputs(self, position, velocity, dt, command)
+            raise RuntimeError(
+                f"DynamicDamper.step: no convergence at position {position!r} m, velocity {velocity!r} m/s, "
+                f"dt {dt!r} s even with {2**8} times the substeps"
+            )
+        return force
+
+
+class QuasiStaticDamper(_Hydraulic):
+    """Hydraulic twin-tube damper with incompressible oil: algebraic flow balance.
+
+    The same network as :class:`DynamicDamper`, but the chamber pressures follow from the
+    stroke velocity alone (no lag, no hysteresis apart from the gas spring's position
+    dependence and the semi-active valve's lag). Cavitation holds a pressure at the vapour
+    pressure without memory of the void.
+    """
+
+    fidelity = "quasi-static"
+
+    def __init__(self, params: DamperParameters | None = None) -> None:
+        super().__init__(params)
+        self._step = k.quasi_static_step_buffer
+
+    def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
+        force = self._step(self._buf, position, velocity, dt, command)
+        if force != force:
+            _check_step_inputs(self, position, velocity, dt, command)
+            raise RuntimeError(f"QuasiStaticDamper.step: no solution at position {position!r} m, "
+                               f"velocity {velocity!r} m/s")
+        return force
+
+
+class LinearDamper(Damper):
+    """Linear reference damper, optionally asymmetric and semi-active.
+
+    .. math:: F = c(u) v, \\quad c = c_{reb} \\text{ if } v > 0 \\text{ else } c_{comp},
+              \\quad c(u) = c (1 - u (1 - r_{soft}))
+
+    Parameters
+    ----------
+    rebound_coefficient : float
+        c_reb [N s/m], > 0.
+    compression_coefficient : float, optional
+        c_comp [N s/m]; defaults to ``rebound_coefficient`` (symmetric).
+    soft_ratio : float, optional
+        r_soft in (0, 1]: the coefficient at command 1 relative to command 0 (default 1: a
+        passive damper).
+    time_constant : float, optional
+        First-order lag of the command [s] (default 10 ms).
+    """
+
+    fidelity = "linear"
+    params = None
+
+    def __init__(self, rebound_coefficient: float = 1500.0, compression_coefficient: float | None = None, *,
+                 soft_ratio: float = 1.0, time_constant: float = 0.01) -> None:
+        c_comp = rebound_coefficient if compression_coefficient is None else compression_coefficient
+        for name, value in (("rebound_coefficient", rebound_coefficient), ("compression_coefficient", c_comp),
+                            ("time_constant", time_constant)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"LinearDamper: {name} = {value!r} must be finite and > 0")
+        if not (math.isfinite(soft_ratio) and 0.0 < soft_ratio <= 1.0):
+            raise ValueError(f"LinearDamper: soft_ratio = {soft_ratio!r} must be in (0, 1]")
+        self.rebound_coefficient = float(rebound_coefficient)
+        self.compression_coefficient = float(c_comp)
+        self.soft_ratio = float(soft_ratio)
+        self.time_constant = float(time_constant)
+        self._last_dt = -1.0
+        self._decay = 0.0
+        self.reset()
+
+    def reset(self, position: float = 0.0, velocity: float = 0.0, command: float = 0.0) -> None:
+        self._opening = float(command)
+        self._energy = 0.0
+        self._velocity = float(velocity)
+        self._force = self._law(velocity)
+
+    def _law(self, velocity: float) -> float:
+        c = self.rebound_coefficient if velocity > 0.0 else self.compression_coefficient
+        return c * (1.0 - self._opening * (1.0 - self.soft_ratio)) * velocity
+
+    def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
+        if not (dt > 0.0 and 0.0 <= command <= 1.0 and math.isfinite(velocity) and math.isfinite(position)):
+            _check_step_inputs(self, position, velocity, dt, command)
+        if dt != self._last_dt:
+            self._last_dt = dt
+            self._decay = math.exp(-dt / self.time_constant)
+        self._opening = command + (self._opening - command) * self._decay
+        force = self._law(velocity)
+        # trapezoidal power integral, the same rule as the quasi-static model
+        self._energy += 0.5 * dt * (force * velocity + self._force * self._velocity)
+        self._force = force
+        self._velocity = velocity
+        return force
+
+    @property
+    def force(self) -> float:
+        return self._force
+
+    @property
+    def dissipated_energy(self) -> float:
+        return self._energy
+
+    @property
+    def pressures(self) -> dict[str, float]:
+        """A linear law has no internal pressures: an empty dict."""
+        return {}
+
+    @property
+    def flows(self) -> dict[str, float]:
+        """A linear law has no internal flows: an empty dict."""
+        return {}
+
+    @property
+    def readout(self) -> dict[str, float]:
+        return {"force": self._force, "dissipated_energy": self._energy, "opening": self._opening}
+
+
+FIDELITIES = ("dynamic", "quasi-static", "linear")
+
+
+def make_damper(fidelity: str = "dynamic", params: DamperParameters | None = None, **options) -> Damper:
+    """Build a damper by fidelity name: ``dynamic``, ``quasi-static`` or ``linear``.
+
+    ``options`` go to the class (``max_substep`` for dynamic; coefficients for linear).
+
+    Raises
+    ------
+    ValueError
+        For an unknown fidelity; the message lists the valid names.
+    """
+    if fidelity == "dynamic":
+        return DynamicDamper(params, **options)
+    if fidelity == "quasi-static":
+        return QuasiStaticDamper(params, **options)
+    if fidelity == "linear":
+        return LinearDamper(**options)
+    raise ValueError(f"unknown damper fidelity '{fidelity}' (valid: {', '.join(FIDELITIES)})")

@@ -1,0 +1,457 @@
+"""Damper parameters: frozen dataclasses in SI units, TOML load/save and validation.
+
+Every field carries its unit and the physical constraint it must satisfy in the dataclass
+field metadata; :func:`validate` checks those plus the cross-field geometry (rod inside the
+bore, chambers longer than half the stroke, gas that never vanishes, ...). Loading a TOML file
+reports every problem in one :class:`ParameterError` that names the file, the field and the
+value.
+
+Pressures are absolute [Pa]; lengths [m]; areas [m^2]; volumes [m^3].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+ATMOSPHERIC_PRESSURE = 101_325.0
+"""Ambient pressure acting on the outer end of the rod [Pa] (ISO 2533 sea level)."""
+
+__all__ = [
+    "ATMOSPHERIC_PRESSURE",
+    "BaseValve",
+    "CircularHoles",
+    "DamperParameters",
+    "DeflectingDiscValve",
+    "DiscValve",
+    "Friction",
+    "Gas",
+    "Geometry",
+    "Oil",
+    "ParameterError",
+    "PistonValve",
+    "RectangularHoles",
+    "SemiActiveValve",
+    "load_parameters",
+    "preset",
+    "preset_names",
+    "save_parameters",
+    "validate",
+]
+
+
+class ParameterError(ValueError):
+    """A parameter set or parameter file is wrong; the message names field and value."""
+
+
+def _q(unit: str, rule: str, doc: str) -> Any:
+    """A float field with its unit, its rule (see ``_RULES``) and a one-line meaning."""
+    return field(metadata={"unit": unit, "rule": rule, "doc": doc})
+
+
+# rule name -> (test, phrase used in the error message)
+_RULES = {
+    "positive": (lambda v: v > 0.0, "must be > 0"),
+    "nonnegative": (lambda v: v >= 0.0, "must be >= 0"),
+    "fraction": (lambda v: 0.0 <= v < 1.0, "must be in [0, 1)"),
+    "coefficient": (lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
+    "poisson": (lambda v: 0.0 <= v < 0.5, "must be in [0, 0.5)"),
+    "count": (lambda v: v >= 0, "must be an integer >= 0"),
+    "count1": (lambda v: v >= 1, "must be an integer >= 1"),
+    "exponent": (lambda v: 1.0 <= v <= 1.67, "must be in [1, 1.67] (isothermal to monatomic adiabatic)"),
+}
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Tubes, piston and rod of a twin-tube damper; positions measured from mid-stroke."""
+
+    bore: float = _q("m", "positive", "pressure-tube inner diameter = piston diameter")
+    rod_diameter: float = _q("m", "positive", "piston-rod diameter")
+    pressure_tube_outer_diameter: float = _q("m", "positive", "outer diameter of the pressure tube")
+    reserve_tube_inner_diameter: float = _q("m", "positive", "inner diameter of the reserve tube")
+    stroke: float = _q("m", "positive", "total travel; position x in [-stroke/2, +stroke/2]")
+    rebound_chamber_length: float = _q("m", "positive", "piston to rod guide at mid-stroke")
+    compression_chamber_length: float = _q("m", "positive", "piston to base valve at mid-stroke")
+    reserve_length: float = _q("m", "positive", "wetted length of the reserve annulus")
+
+
+@dataclass(frozen=True)
+class Oil:
+    """Damper oil with entrained air."""
+
+    density: float = _q("kg/m^3", "positive", "oil density")
+    kinematic_viscosity: float = _q("m^2/s", "positive", "kinematic viscosity at working temperature")
+    bulk_modulus: float = _q("Pa", "positive", "bulk modulus of the air-free oil")
+    air_fraction: float = _q("1", "fraction", "entrained air volume fraction at atmospheric pressure")
+    vapour_pressure: float = _q("Pa", "positive", "vapour / gas-release pressure: cavitation floor")
+    critical_reynolds: float = _q("1", "positive", "laminar-turbulent transition of orifice flow")
+
+
+@dataclass(frozen=True)
+class Gas:
+    """Nitrogen charge of the reserve chamber."""
+
+    charge_pressure: float = _q("Pa", "positive", "absolute gas pressure at mid-stroke, at rest")
+    volume: float = _q("m^3", "positive", "gas volume at mid-stroke")
+    polytropic_exponent: float = _q("1", "exponent", "n in p V^n = const")
+
+
+@dataclass(frozen=True)
+class CircularHoles:
+    """A set of equal circular holes or orifices in parallel, law (1)."""
+
+    count: int = _q("1", "count", "number of holes (0: none)")
+    diameter: float = _q("m", "positive", "hole diameter")
+    discharge_coefficient: float = _q("1", "coefficient", "C_d of law (1)")
+
+
+@dataclass(frozen=True)
+class RectangularHoles:
+    """A set of equal rectangular holes (slots) in parallel, law (1)."""
+
+    count: int = _q("1", "count", "number of holes (0: none)")
+    width: float = _q("m", "positive", "slot width")
+    height: float = _q("m", "positive", "slot height")
+    discharge_coefficient: float = _q("1", "coefficient", "C_d of law (1)")
+
+
+@dataclass(frozen=True)
+class DiscValve:
+    """A disc held on its seat by a preloaded coil spring, law (2); one-way."""
+
+    spring_preload: float = _q("N", "nonnegative", "spring force on the closed disc")
+    spring_rate: float = _q("N/m", "positive", "spring stiffness k_s")
+    disc_area: float = _q("m^2", "positive", "area the pressure acts on, A_disc")
+    seat_perimeter: float = _q("m", "positive", "hydraulic perimeter l_b (curtain area l_b x)")
+    max_lift: float = _q("m", "positive", "lift stop x_max")
+    port_area: float = _q("m^2", "positive", "port area in series with the curtain area")
+    discharge_coefficient: float = _q("1", "coefficient", "C_d of law (2)")
+
+
+@dataclass(frozen=True)
+class DeflectingDiscValve:
+    """A shim stack clamped at its inner radius, lifting at its outer edge, laws (3)-(4)."""
+
+    inner_radius: float = _q("m", "positive", "clamp radius b")
+    outer_radius: float = _q("m", "positive", "seat (contact) radius a")
+    thickness: float = _q("m", "positive", "thickness h of one shim")
+    shim_count: int = _q("1", "count1", "number of equal, unbonded shims in the stack")
+    youngs_modulus: float = _q("Pa", "positive", "E of the shim material")
+    poisson_ratio: float = _q("1", "poisson", "nu of the shim material")
+    preload_pressure: float = _q("Pa", "nonnegative", "pressure drop at which the stack lifts")
+    max_deflection: float = _q("m", "positive", "deflection stop at the outer edge")
+    port_area: float = _q("m^2", "positive", "port area in series with the curtain area")
+    discharge_coefficient: float = _q("1", "coefficient", "C_d of law (3)")
+
+
+@dataclass(frozen=True)
+class PistonValve:
+    """Piston valve assembly (paper Figs. 2a, 3a, 4): two passages between R and C.
+
+    Rebound passage R -> circular holes -> [rebound valve | rebound-disc orifices] -> C.
+    By-pass passage C -> rectangular holes -> [by-pass valve | by-pass-disc orifices] -> R.
+    """
+
+    rebound_valve: DiscValve
+    rebound_disc_orifices: CircularHoles
+    bypass_valve: DiscValve
+    bypass_disc_orifices: CircularHoles
+    circular_holes: CircularHoles
+    rectangular_holes: RectangularHoles
+
+
+@dataclass(frozen=True)
+class BaseValve:
+    """Base valve assembly (paper Figs. 2b, 3b, 4): two passages between C and E.
+
+    Compression passage C -> circular holes -> [compression valve | its disc orifices] -> E.
+    Intake passage E -> rectangular holes -> [check valve | check-disc orifices] -> C.
+    """
+
+    compression_valve: DeflectingDiscValve
+    compression_disc_orifices: CircularHoles
+    check_valve: DiscValve
+    check_disc_orifices: CircularHoles
+    circular_holes: CircularHoles
+    rectangular_holes: RectangularHoles
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Rod-seal and piston-band friction, smoothed Coulomb F = F_c tanh(v / v_s)."""
+
+    coulomb_force: float = _q("N", "nonnegative", "sliding friction force F_c")
+    velocity_scale: float = _q("m/s", "positive", "smoothing velocity v_s")
+
+
+@dataclass(frozen=True)
+class SemiActiveValve:
+    """Adjustable bypass orifice between R and C; opening = command in [0, 1] with a lag."""
+
+    max_area: float = _q("m^2", "nonnegative", "orifice area at command 1 (0: passive only)")
+    discharge_coefficient: float = _q("1", "coefficient", "C_d of the bypass orifice")
+    time_constant: float = _q("s", "positive", "first-order lag of the opening")
+
+
+@dataclass(frozen=True)
+class DamperParameters:
+    """Complete parameter set of the twin-tube damper (see ``damper-model.md``)."""
+
+    geometry: Geometry
+    oil: Oil
+    gas: Gas
+    piston: PistonValve
+    base: BaseValve
+    friction: Friction
+    semi_active: SemiActiveValve
+    name: str = "custom"
+
+    def replace(self, **changes: float) -> "DamperParameters":
+        """Return a copy with dotted fields changed, e.g. ``replace(**{"gas.volume": 1e-4})``.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown field name or a result that fails :func:`validate`.
+        """
+        data = to_dict(self)
+        for dotted, value in changes.items():
+            node = data
+            *parents, leaf = dotted.split(".")
+            for key in parents:
+                if not isinstance(node.get(key), dict):
+                    raise ParameterError(f"unknown damper parameter '{dotted}'")
+                node = node[key]
+            if leaf not in node or isinstance(node[leaf], dict):
+                raise ParameterError(f"unknown damper parameter '{dotted}'")
+            node[leaf] = value
+        return from_dict(data, source="replace()")
+
+
+# ---------------------------------------------------------------------------------------
+# dict <-> dataclass with validation
+
+
+def to_dict(params: Any) -> dict[str, Any]:
+    """Nested plain dict of a parameter dataclass (TOML-ready)."""
+    return dataclasses.asdict(params)
+
+
+def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
+    if not isinstance(data, dict):
+        problems.append(f"[{path}] must be a table, got {data!r}")
+        return None
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            problems.append(f"[{path}] unknown key '{key}' (valid: {', '.join(sorted(names))})")
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        where = f"{path}.{f.name}" if path else f.name
+        if f.name not in data:
+            if f.default is dataclasses.MISSING:
+                problems.append(f"{where}: missing")
+            continue
+        value = data[f.name]
+        if dataclasses.is_dataclass(f.type) or isinstance(f.type, str) and f.type in _NESTED:
+            sub = _NESTED[f.type if isinstance(f.type, str) else f.type.__name__]
+            kwargs[f.name] = _build(sub, value, where, problems)
+            continue
+        if f.name == "name":
+            if not isinstance(value, str):
+                problems.append(f"{where} = {value!r}: must be a string")
+            kwargs[f.name] = str(value)
+            continue
+        rule = f.metadata["rule"]
+        unit = f.metadata["unit"]
+        if rule.startswith("count"):
+            if isinstance(value, bool) or not isinstance(value, int):
+                problems.append(f"{where} = {value!r}: must be an integer")
+                continue
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                problems.append(f"{where} = {value!r}: must be a number [{unit}]")
+                continue
+            value = float(value)
+            if not math.isfinite(value):
+                problems.append(f"{where} = {value!r}: must be finite [{unit}]")
+                continue
+        test, phrase = _RULES[rule]
+        if not test(value):
+            problems.append(f"{where} = {value!r}: {phrase} [{unit}]")
+        kwargs[f.name] = value
+    if len(kwargs) != len([f for f in dataclasses.fields(cls) if f.name in data]):
+        return None
+    if any(v is None for v in kwargs.values()):
+        return None
+    try:
+        return cls(**kwargs)
+    except TypeError:
+        return None
+
+
+_NESTED = {
+    c.__name__: c
+    for c in (
+        Geometry,
+        Oil,
+        Gas,
+        CircularHoles,
+        RectangularHoles,
+        DiscValve,
+        DeflectingDiscValve,
+        PistonValve,
+        BaseValve,
+        Friction,
+        SemiActiveValve,
+    )
+}
+
+
+def _geometry_problems(p: DamperParameters) -> list[str]:
+    """Cross-field checks: the damper must be buildable over its whole stroke."""
+    g, gas, oil = p.geometry, p.gas, p.oil
+    out = []
+    if g.rod_diameter >= g.bore:
+        out.append(f"geometry.rod_diameter = {g.rod_diameter!r}: must be < geometry.bore = {g.bore!r} [m]")
+    if g.pressure_tube_outer_diameter <= g.bore:
+        out.append(
+            f"geometry.pressure_tube_outer_diameter = {g.pressure_tube_outer_diameter!r}: "
+            f"must be > geometry.bore = {g.bore!r} [m]"
+        )
+    if g.reserve_tube_inner_diameter <= g.pressure_tube_outer_diameter:
+        out.append(
+            f"geometry.reserve_tube_inner_diameter = {g.reserve_tube_inner_diameter!r}: "
+            f"must be > geometry.pressure_tube_outer_diameter = {g.pressure_tube_outer_diameter!r} [m]"
+        )
+    half = 0.5 * g.stroke
+    for key in ("rebound_chamber_length", "compression_chamber_length"):
+        length = getattr(g, key)
+        if length <= half:
+            out.append(f"geometry.{key} = {length!r}: must be > stroke/2 = {half!r} [m] (chamber would vanish)")
+    if out:
+        return out
+    reserve = 0.25 * math.pi * (g.reserve_tube_inner_diameter**2 - g.pressure_tube_outer_diameter**2) * g.reserve_length
+    rod_volume = 0.25 * math.pi * g.rod_diameter**2 * half
+    if gas.volume >= reserve:
+        out.append(f"gas.volume = {gas.volume!r}: must be < reserve chamber volume {reserve:.6g} [m^3]")
+    elif gas.volume <= rod_volume:
+        out.append(
+            f"gas.volume = {gas.volume!r}: must exceed the rod volume of half a stroke {rod_volume:.6g} [m^3]"
+        )
+    elif reserve - gas.volume <= rod_volume:
+        out.append(
+            f"gas.volume = {gas.volume!r}: leaves {reserve - gas.volume:.6g} m^3 of reserve oil, less than the "
+            f"rod volume of half a stroke {rod_volume:.6g} m^3 (the base valve would draw gas)"
+        )
+    if gas.charge_pressure <= oil.vapour_pressure:
+        out.append(
+            f"gas.charge_pressure = {gas.charge_pressure!r}: must be > oil.vapour_pressure = {oil.vapour_pressure!r} [Pa]"
+        )
+    cv = p.base.compression_valve
+    if cv.inner_radius >= cv.outer_radius:
+        out.append(
+            f"base.compression_valve.inner_radius = {cv.inner_radius!r}: must be < outer_radius = {cv.outer_radius!r} [m]"
+        )
+    return out
+
+
+def from_dict(data: Any, source: str = "<dict>") -> DamperParameters:
+    """Build and validate :class:`DamperParameters` from a nested dict.
+
+    Raises
+    ------
+    ParameterError
+        Listing every problem, each with the field and the value, prefixed by ``source``.
+    """
+    problems: list[str] = []
+    params = _build(DamperParameters, data, "", problems)
+    if params is not None and not problems:
+        problems.extend(_geometry_problems(params))
+    if problems:
+        raise ParameterError(f"{source}: " + ("; ".join(problems) if len(problems) < 2 else
+                             "\n  " + "\n  ".join(problems)))
+    return params
+
+
+def validate(params: DamperParameters) -> DamperParameters:
+    """Check a parameter set built in code; returns it unchanged or raises :class:`ParameterError`."""
+    return from_dict(to_dict(params), source=f"parameters '{params.name}'")
+
+
+def load_parameters(path: str | Path) -> DamperParameters:
+    """Read a damper TOML file (see ``damper/presets/passenger_car.toml``).
+
+    Raises
+    ------
+    ParameterError
+        For an unreadable file, bad TOML, an unknown or missing key, a non-finite or
+        non-physical value; the message names the file, the field and the value.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read damper parameter file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+    data.setdefault("name", path.stem)
+    return from_dict(data, source=str(path))
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    return repr(float(value))
+
+
+def _toml_lines(data: dict[str, Any], prefix: str) -> list[str]:
+    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for key, value in data.items():
+        if isinstance(value, dict):
+            name = f"{prefix}.{key}" if prefix else key
+            sub = _toml_lines(value, name)
+            lines += ["", f"[{name}]", *sub] if any(not isinstance(v, dict) for v in value.values()) else sub
+    return lines
+
+
+def save_parameters(params: DamperParameters, path: str | Path) -> Path:
+    """Write ``params`` as TOML that :func:`load_parameters` reads back to an equal object."""
+    path = Path(path)
+    text = "# Twin-tube damper parameters, SI units (pressures absolute).\n"
+    text += "\n".join(_toml_lines(to_dict(params), "")) + "\n"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def preset_names() -> list[str]:
+    """Names of the presets shipped in ``damper/presets``."""
+    folder = resources.files("damper") / "presets"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def preset(name: str = "passenger_car") -> DamperParameters:
+    """Load a shipped preset by name.
+
+    Raises
+    ------
+    ParameterError
+        If ``name`` is not a shipped preset; the message lists the valid names.
+    """
+    names = preset_names()
+    if name not in names:
+        raise ParameterError(f"unknown damper preset '{name}' (valid: {', '.join(names)})")
+    with resources.as_file(resources.files("damper") / "presets" / f"{name}.toml") as path:
+        return load_parameters(path)
