@@ -1,0 +1,192 @@
+"""``qcar``: the command line of the ride-and-handling tool.
+
+Only parses arguments, calls the study functions and saves their results. Units at this
+boundary are those engineers use (mm, Hz, m/s); everything inside is SI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+def _float_list(unit: str):
+    def parse(text: str) -> list[float]:
+        try:
+            values = [float(s) for s in text.replace(",", " ").split()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a list of numbers [{unit}]") from None
+        if not values:
+            raise argparse.ArgumentTypeError(f"empty list [{unit}]")
+        bad = [v for v in values if not (math.isfinite(v) and v > 0.0)]
+        if bad:
+            raise argparse.ArgumentTypeError(f"{bad[0]!r} must be finite and > 0 [{unit}]")
+        return values
+
+    return parse
+
+
+def _positive(unit: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a number [{unit}]") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise argparse.ArgumentTypeError(f"{value!r} must be finite and > 0 [{unit}]")
+        return value
+
+    return parse
+
+
+def _cycles(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 2 (the first cycles settle the damper)")
+    return value
+
+
+def _add_damper_options(parser: argparse.ArgumentParser) -> None:
+    from damper import FIDELITIES, preset_names
+
+    group = parser.add_argument_group("damper")
+    source = group.add_mutually_exclusive_group()
+    source.add_argument("--preset", default="passenger_car", choices=preset_names(),
+                        help="shipped damper parameter set (default: %(default)s)")
+    source.add_argument("--damper", type=Path, metavar="FILE.toml",
+                        help="damper parameter file in SI units (see damper/presets/passenger_car.toml)")
+    group.add_argument("--fidelity", default="dynamic", choices=FIDELITIES,
+                       help="dynamic: compressible oil, pressures as states (lag, hysteresis, cavitation); "
+                            "quasi-static: incompressible oil, algebraic flow balance; "
+                            "linear: F = c v reference (default: %(default)s)")
+
+
+def _load_damper(args):
+    from damper import load_parameters, preset
+
+    return load_parameters(args.damper) if args.damper is not None else preset(args.preset)
+
+
+def _dyno_parser(sub) -> None:
+    from studies.dyno import DEFAULT_AMPLITUDES, DEFAULT_FREQUENCIES, DEFAULT_VELOCITIES
+
+    p = sub.add_parser(
+        "dyno", help="damper test rig: loops and force-velocity characteristic",
+        description="Sinusoidal stroke tests of the damper alone, like a damper dyno: force-velocity and "
+                    "force-displacement loops (every amplitude at every frequency) and the characteristic "
+                    "(peak rebound and compression force against peak velocity at one stroke, the frequency "
+                    "stepped to reach each velocity). Writes loops.csv, characteristic.csv, summary.json and "
+                    "PNG figures into --out, and prints a table.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    _add_damper_options(p)
+    p.add_argument("--amplitudes", type=_float_list("mm"), default=[1e3 * a for a in DEFAULT_AMPLITUDES],
+                   metavar="MM", help="loop-test stroke amplitudes [mm], comma separated")
+    p.add_argument("--frequencies", type=_float_list("Hz"), default=list(DEFAULT_FREQUENCIES), metavar="HZ",
+                   help="loop-test frequencies [Hz], comma separated")
+    p.add_argument("--stroke", type=_positive("mm"), default=25.0, metavar="MM",
+                   help="stroke amplitude of the characteristic test [mm]")
+    p.add_argument("--velocities", type=_float_list("m/s"), default=list(DEFAULT_VELOCITIES), metavar="M_S",
+                   help="characteristic peak velocities [m/s], comma separated")
+    p.add_argument("--no-characteristic", action="store_true", help="skip the characteristic test")
+    p.add_argument("--cycles", type=_cycles, default=3, help="cycles per test; the last is recorded")
+    p.add_argument("--max-dt", type=_positive("s"), default=1e-3, metavar="S",
+                   help="longest sample interval [s] (each cycle has at least 500 samples)")
+    p.add_argument("--rebound-coefficient", type=_positive("N s/m"), default=1500.0, metavar="NS_M",
+                   help="linear fidelity only: rebound damping coefficient [N s/m]")
+    p.add_argument("--compression-coefficient", type=_positive("N s/m"), default=600.0, metavar="NS_M",
+                   help="linear fidelity only: compression damping coefficient [N s/m]")
+    p.add_argument("--out", type=Path, default=Path("results/dyno"), metavar="DIR",
+                   help="output folder (created if missing)")
+    p.set_defaults(run=_run_dyno)
+
+
+def _check_out(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".qcar-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise OSError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
+
+
+def _run_dyno(args) -> int:
+    from studies.dyno import DynoWriter, run_dyno
+
+    params = _load_damper(args)
+    _check_out(args.out)
+    writer = DynoWriter(args.out)
+    started = time.perf_counter()
+    result = None
+    try:
+        result = run_dyno(
+            params, fidelity=args.fidelity, amplitudes=[1e-3 * a for a in args.amplitudes],
+            frequencies=args.frequencies, characteristic_amplitude=1e-3 * args.stroke,
+            velocities=[] if args.no_characteristic else args.velocities, cycles=args.cycles,
+            max_dt=args.max_dt, linear_coefficients=(args.rebound_coefficient, args.compression_coefficient),
+            on_loop=writer.loop, on_point=writer.point,
+        )
+    except KeyboardInterrupt:
+        writer.finish(None, interrupted=True)
+        print(f"qcar dyno: interrupted; finished tests are in {args.out}", file=sys.stderr)
+        return 130
+    except BaseException:
+        writer.close()
+        raise
+    files = writer.finish(result)
+    elapsed = time.perf_counter() - started
+    print(f"damper: {result.damper_name} ({result.fidelity}), static force {result.static_force:.1f} N")
+    if result.rebound_knee_velocity is not None:
+        print(f"valves open at: rebound {result.rebound_knee_velocity:.3f} m/s, "
+              f"compression {result.compression_knee_velocity:.3f} m/s")
+    print(f"{'loop':>18} {'v_peak':>8} {'F_max':>8} {'F_min':>8} {'W_cycle':>8}")
+    print(f"{'mm / Hz':>18} {'m/s':>8} {'N':>8} {'N':>8} {'J':>8}")
+    for lp in result.loops:
+        print(f"{1e3 * lp.amplitude:8.1f} / {lp.frequency:7.2f} {lp.peak_velocity:8.3f} {lp.max_force:8.0f} "
+              f"{lp.min_force:8.0f} {lp.loop_work:8.2f}")
+    if result.characteristic:
+        print(f"\ncharacteristic at +-{args.stroke:g} mm")
+        print(f"{'v_peak m/s':>10} {'rebound N':>10} {'compr. N':>10} {'ratio':>6}")
+        for c in result.characteristic:
+            ratio = -c.rebound_force / c.compression_force if c.compression_force < 0 else float("nan")
+            print(f"{c.peak_velocity:10.2f} {c.rebound_force:10.0f} {c.compression_force:10.0f} {ratio:6.2f}")
+    print(f"\nwrote {len(files)} files to {args.out} in {elapsed:.1f} s")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``qcar`` argument parser with all subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="qcar",
+        description="Ride-and-handling studies with a physics-based hydraulic twin-tube damper "
+                    "(Hou et al., 2011). Units on the command line: mm, Hz, m/s, N s/m; SI inside.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _dyno_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``qcar``; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
+    from damper import ParameterError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except (ParameterError, ValueError, OSError) as exc:
+        print(f"qcar {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
