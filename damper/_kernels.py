@@ -236,13 +236,28 @@ def semi_active_flow(dp, opening, P):
 
 
 @njit(cache=True)
+def specific_volume(p, P):
+    """s(p) of :func:`oil_pressure`: volume at ``p`` per volume at ambient pressure [-]."""
+    air = P[P_AIR]
+    return (1.0 - air) * (1.0 - (p - P[P_PATM]) / P[P_BETA]) + air * P[P_PATM] / p
+
+
+@njit(cache=True)
 def network_flows(p_r, p_c, p_e, opening, P, T, S):
     """Net flows R -> C and C -> E with their conductances; writes passage flows to ``S``.
 
+    The element laws give the volume flow at the upstream state. The chamber balances count
+    oil content (volume at ambient pressure), so each flow is divided by the specific volume
+    ``s(p)`` of its upstream chamber (the reserve's oil is taken as incompressible, s = 1);
+    without this the compressed oil (s about 0.997 at 2 MPa) would make the damper's heat
+    differ from the work done on it by a few tenths of a percent.
+
     Returns
     -------
-    (float, float, float, float)
-        Q_RC [m^3/s], dQ_RC/d(p_R - p_C), Q_CE [m^3/s], dQ_CE/d(p_C - p_E).
+    (float, float, float, float, float, float)
+        Content flows Q_RC, Q_CE [m^3/s], their slopes dQ_RC/d(p_R - p_C),
+        dQ_CE/d(p_C - p_E) (neglecting ds/dp, relative size 2 dp / beta), and the volume
+        flows Q_RC, Q_CE [m^3/s] whose products with the pressure drops are the heat rate.
     """
     q0, g0 = passage_flow(p_r - p_c, T, 0, S)
     q1, g1 = passage_flow(p_c - p_r, T, 1, S)
@@ -254,7 +269,11 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S):
     S[O_Q0 + 2] = q2
     S[O_Q0 + 3] = q3
     S[O_QSA] = qsa
-    return q0 - q1 + qsa, g0 + g1 + gsa, q2 - q3, g2 + g3
+    q_rc = q0 - q1 + qsa
+    q_ce = q2 - q3
+    s_rc = specific_volume(p_r if p_r >= p_c else p_c, P)
+    s_ce = specific_volume(p_c, P) if p_c >= p_e else 1.0
+    return q_rc / s_rc, (g0 + g1 + gsa) / s_rc, q_ce / s_ce, (g2 + g3) / s_ce, q_rc, q_ce
 
 
 @njit(cache=True)
@@ -338,13 +357,6 @@ def _hermite(x0, v0, x1, v1, dt, s):
 
 
 @njit(cache=True)
-def specific_volume(p, P):
-    """s(p) of :func:`oil_pressure`: volume at ``p`` per volume at ambient pressure [-]."""
-    air = P[P_AIR]
-    return (1.0 - air) * (1.0 - (p - P[P_PATM]) / P[P_BETA]) + air * P[P_PATM] / p
-
-
-@njit(cache=True)
 def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
     """Newton's starting point: the oil content that continues the pressure linearly.
 
@@ -361,17 +373,19 @@ def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
 
 @njit(cache=True)
 def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
-    """Residuals ``nu - nu0 + h (net outflow)`` of a substep and the pieces of their Jacobian.
+    """Residuals ``nu - nu0 + h (net outflow)`` of a substep, the pieces of their Jacobian and
+    the volume flows Q_RC, Q_CE (for the heat rate).
 
     ``nu0`` and ``h`` are the BDF2 history combination and effective step (see
     :func:`_implicit_substep`)."""
     pr, dpr, void_r = oil_pressure(nur, vr, P)
     pc, dpc, void_c = oil_pressure(nuc, vc, P)
     pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
-    qrc, grc, qce, gce = network_flows(pr, pc, pe, opening, P, T, S)
+    qrc, grc, qce, gce, vrc, vce = network_flows(pr, pc, pe, opening, P, T, S)
     rr = nur - nur0 + h * qrc
     rc = nuc - nuc0 - h * qrc + h * qce
-    return rr, rc, pr, dpr, pc, dpc, pe, dpe, qrc, grc, qce, gce
+    # the heat rate uses volume flows; returned in place of the content flows' values
+    return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce
 
 
 @njit(cache=True)
@@ -643,9 +657,9 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
         pr = p_vap
         # C's outflow A_p |v| splits into the piston (to the cavitating R) and the base
         pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap)
-    qrc, grc, qce, gce = network_flows(pr, pc, pe, u, P, T, S)
+    qrc, grc, qce, gce, vrc, vce = network_flows(pr, pc, pe, u, P, T, S)
     force, friction = rod_force(pr, pc, v1, P)
-    power = qrc * (pr - pc) + qce * (pc - pe) + friction * v1
+    power = vrc * (pr - pc) + vce * (pc - pe) + friction * v1
     S[S_EDISS] += 0.5 * dt * (power + S[O_POWER])
     S[S_X] = x1
     S[S_V] = v1
