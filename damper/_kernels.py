@@ -171,10 +171,11 @@ def passage_flow(dp, T, passage, S):
     """Tabulated passage characteristic Q(dp): cubic Hermite on exact values and slopes.
 
     ``T[passage]`` holds rows (dp, Q, dQ/ddp from the left, from the right) of
-    :func:`passage_flow_direct` on a grid that is geometric in ``|dp|`` (16 nodes per decade,
+    :func:`passage_flow_direct` on a grid that is geometric in ``|dp|`` (24 nodes per decade,
     1 mPa ... 1 GPa) with extra nodes exactly at the valve's cracking and lift-stop points,
-    where the slope jumps. Between nodes the function is smooth, so the interpolation error
-    is of order ``(0.155)^4 / 384`` relative (about 1e-6; checked in the tests). Beyond the
+    where the slope jumps, and a geometric refinement just above them, where a stiff open
+    valve meets the holes' square law and the curve bends sharply. Between nodes the function
+    is smooth; the relative interpolation error is below 2e-6 (checked in the tests). Beyond the
     table every element is a saturated orifice and ``Q ~ sqrt(dp)`` exactly. The interval
     found last time (``S[S_IDX0 + passage]``) starts the search.
 

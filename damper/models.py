@@ -121,7 +121,7 @@ def chamber_geometry(params: DamperParameters) -> dict[str, float]:
 
 TABLE_DECADES = (-3, 9)
 """Range of |dp| the passage tables cover: 1 mPa ... 1 GPa."""
-TABLE_PER_DECADE = 16
+TABLE_PER_DECADE = 24
 
 
 def _valve_kinks(P: np.ndarray, o: int) -> list[float]:
@@ -152,7 +152,10 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
     for i in range(4):
         o = k.PASSAGE0 + i * k.PASSAGE_SIZE
         kinks = [x for x in _valve_kinks(P, o) if magnitudes[0] < x < magnitudes[-1]]
-        grid = np.unique(np.concatenate([base, kinks]))
+        # just above a kink the curve bends sharply (a stiff open valve meets the holes
+        # square law): nodes at kink * (1 + 10^-4 ... 10^0.5), 16 per decade of the offset
+        refine = [x * (1.0 + np.logspace(-4, 0.5, 73)) for x in kinks]
+        grid = np.unique(np.concatenate([base, kinks, *refine]))
         # drop nodes closer than 1e-9 relative to a kink (zero-width intervals)
         keep = np.ones(grid.size, bool)
         for x in kinks:

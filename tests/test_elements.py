@@ -1,0 +1,155 @@
+"""Flow laws (1)-(4) against closed forms, limits and an independent plate solution."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from damper import DynamicDamper, disc_valve_flow, orifice_flow, orifice_transition_pressure, plate_deflection
+from damper import _kernels as k
+from damper.models import PASSAGES
+
+STEEL = {"youngs_modulus": 2.06e11, "poisson_ratio": 0.3}
+
+
+def plate_ode(q, a, b, h, E, nu):
+    """Edge deflection from the axisymmetric Kirchhoff plate equation, integrated numerically.
+
+    Unknowns w, phi = dw/dr, psi = (1/r) d(r phi)/dr; equilibrium of the annulus outside r
+    gives D dpsi/dr = q (a^2 - r^2) / (2 r). Clamped at b (w = phi = 0), free at a: radial
+    moment psi - (1 - nu) phi / r = 0 (the shear vanishes by construction). The ODE is linear,
+    so shooting on psi(b) is exact by superposition of two integrations.
+    """
+    D = E * h**3 / (12 * (1 - nu**2))
+
+    def rhs(load):
+        return lambda r, y: [y[1], y[2] - y[1] / r, load * (a**2 - r**2) / (2 * r) / D]
+
+    def shoot(psi_b, load):
+        sol = solve_ivp(rhs(load), (b, a), [0.0, 0.0, psi_b], rtol=1e-12, atol=1e-20, method="DOP853")
+        w, phi, psi = sol.y[:, -1]
+        return w, psi - (1 - nu) * phi / a
+
+    w_p, m_p = shoot(0.0, q)  # loaded, psi(b) = 0
+    w_h, m_h = shoot(1.0, 0.0)  # unloaded, psi(b) = 1
+    return abs(w_p - m_p / m_h * w_h)
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "h", "nu"),
+    [(0.008, 0.006, 0.22e-3, 0.3), (0.012, 0.005, 0.2e-3, 0.3), (0.015, 0.004, 0.25e-3, 0.29),
+     (0.010, 0.009, 0.1e-3, 0.33), (0.020, 0.002, 0.3e-3, 0.27)],
+)
+def test_plate_formula_matches_plate_equation(a, b, h, nu):
+    # the closed form and the integration solve the same linear ODE: agreement to the
+    # integrator's accuracy (rtol 1e-12; the shooting combination loses a few digits)
+    closed = plate_deflection(1e6, outer_radius=a, inner_radius=b, thickness=h, youngs_modulus=2.06e11,
+                              poisson_ratio=nu)
+    assert closed == pytest.approx(plate_ode(1e6, a, b, h, 2.06e11, nu), rel=1e-8)
+
+
+def test_plate_vanishes_as_outer_radius_approaches_inner():
+    b, h, q = 0.006, 0.2e-3, 1e6
+    widths = [2e-3, 5e-4, 1e-4, 2e-5]
+    w = [plate_deflection(q, outer_radius=b + L, inner_radius=b, thickness=h, **STEEL) for L in widths]
+    assert all(w1 < w0 for w0, w1 in zip(w, w[1:]))
+    # a narrow annulus is a clamped strip in cylindrical bending: w = q L^4 / (8 D),
+    # D = E h^3 / (12 (1 - nu^2)); the ratio tends to 1 with an O(L/b) correction
+    D = STEEL["youngs_modulus"] * h**3 / (12 * (1 - STEEL["poisson_ratio"] ** 2))
+    strip = q * widths[-1] ** 4 / (8 * D)
+    assert w[-1] == pytest.approx(strip, rel=1e-2)
+
+
+def test_shim_stack_is_n_times_stiffer():
+    one = plate_deflection(1e6, outer_radius=0.01, inner_radius=0.005, thickness=2e-4, **STEEL)
+    three = plate_deflection(1e6, outer_radius=0.01, inner_radius=0.005, thickness=2e-4, shim_count=3, **STEEL)
+    assert three == pytest.approx(one / 3, rel=1e-14)
+
+
+def test_orifice_exact_away_from_transition():
+    rho, K, dpt = 870.0, 0.7 * 2e-6 * math.sqrt(2 / 870.0), 30.0
+    for dp in [10 * dpt, 100 * dpt, 1e5, 3e6]:
+        q, _ = orifice_flow(dp, K, dpt)
+        turbulent = 0.7 * 2e-6 * math.sqrt(2 * dp / rho)
+        # the regularisation's relative deviation is (1 + (dpt/dp)^2)^(-1/4) - 1
+        assert q / turbulent - 1 == pytest.approx((1 + (dpt / dp) ** 2) ** -0.25 - 1, abs=1e-15)
+        assert abs(q / turbulent - 1) <= 0.25 * (dpt / dp) ** 2
+        assert orifice_flow(-dp, K, dpt)[0] == -q  # odd: flow reverses with the drop
+
+
+def test_orifice_laminar_slope_and_derivative():
+    K, dpt = 1e-8, 25.0
+    assert orifice_flow(0.0, K, dpt) == (0.0, pytest.approx(K / math.sqrt(dpt)))
+    for dp in [-1e5, -10.0, 3.0, 2e4]:
+        eps = 1e-6 * max(abs(dp), 1.0)
+        fd = (orifice_flow(dp + eps, K, dpt)[0] - orifice_flow(dp - eps, K, dpt)[0]) / (2 * eps)
+        assert orifice_flow(dp, K, dpt)[1] == pytest.approx(fd, rel=1e-6)
+        # the closed-form inverse used by the node solver
+        assert k.orifice_drop(orifice_flow(dp, K, dpt)[0], K, dpt) == pytest.approx(dp, rel=1e-12)
+
+
+def test_transition_pressure_is_critical_reynolds():
+    rho, nu, cd, d, re = 870.0, 1.5e-5, 0.7, 1e-3, 12.0
+    dpt = orifice_transition_pressure(density=rho, kinematic_viscosity=nu, discharge_coefficient=cd,
+                                      hydraulic_diameter=d, critical_reynolds=re)
+    jet_velocity = cd * math.sqrt(2 * dpt / rho)
+    assert jet_velocity * d / nu == pytest.approx(re, rel=1e-12)
+
+
+VALVE = dict(preload_dp=1.5e6, lift_compliance=2.5e-10, max_lift=1e-3, seat_perimeter=0.04, port_area=3e-5,
+             cd_sqrt=0.7 * math.sqrt(2 / 870.0))
+
+
+def test_valve_closed_below_preload_and_for_reverse_flow():
+    for dp in [-5e6, -1.0, 0.0, 1e5, 1.5e6]:
+        assert disc_valve_flow(dp, *VALVE.values()) == (0.0, 0.0)
+
+
+def test_valve_law_above_preload_and_at_lift_stop():
+    v = VALVE
+    dp = 2.0e6
+    lift = v["lift_compliance"] * (dp - v["preload_dp"])
+    area = 1 / math.sqrt(1 / v["port_area"] ** 2 + 1 / (v["seat_perimeter"] * lift) ** 2)
+    assert disc_valve_flow(dp, *v.values())[0] == pytest.approx(v["cd_sqrt"] * area * math.sqrt(dp), rel=1e-14)
+    # far above the stop the area is the series of the port and the full curtain
+    dp = 1e8
+    area = 1 / math.sqrt(1 / v["port_area"] ** 2 + 1 / (v["seat_perimeter"] * v["max_lift"]) ** 2)
+    q, g = disc_valve_flow(dp, *v.values())
+    assert q == pytest.approx(v["cd_sqrt"] * area * math.sqrt(dp), rel=1e-14)
+    assert g == pytest.approx(0.5 * q / dp, rel=1e-12)
+
+
+def test_valve_flow_continuous_at_cracking():
+    dp0 = VALVE["preload_dp"]
+    assert disc_valve_flow(dp0 * (1 + 1e-9), *VALVE.values())[0] < 1e-12
+
+
+def test_passage_tables_match_direct_solution(params):
+    """The hot path's tabulated passages against the exact series solve.
+
+    Cubic Hermite on exact values and slopes, 24 nodes per decade, kinks on nodes: the
+    relative error is about (10^(1/24) - 1)^4 / 384 = 2.7e-7 for sqrt-like pieces; above a
+    valve's cracking point the curve bends sharpest and the refined grid keeps it below
+    2e-6 (measured 1.5e-6 on the check valve), i.e. 3 mN on a 1.5 kN force.
+    """
+    d = DynamicDamper(params)
+    rng = np.random.default_rng(0)
+    S = np.zeros(k.S_SIZE)
+    for i, name in enumerate(PASSAGES):
+        o = k.PASSAGE0 + i * k.PASSAGE_SIZE
+        for dp in np.concatenate([10 ** rng.uniform(-2, 8.5, 300), -(10 ** rng.uniform(-2, 8.5, 100))]):
+            exact = k.passage_flow_direct(dp, d._P, o)[0]
+            table = k.passage_flow(dp, d._T, i, S)[0]
+            assert table == pytest.approx(exact, rel=2e-6, abs=1e-15), (name, dp)
+
+
+def test_passage_node_satisfies_continuity(params):
+    d = DynamicDamper(params)
+    for i in range(4):
+        o = k.PASSAGE0 + i * k.PASSAGE_SIZE
+        for dp in [-2e6, -3e4, 50.0, 8e5, 2.5e6, 9e6]:
+            q, g, y = k.passage_flow_direct(dp, d._P, o)
+            holes = orifice_flow(dp - y, d._P[o + k.K_HOLES], d._P[o + k.DPT_HOLES])[0]
+            assert holes == pytest.approx(q, rel=1e-9, abs=1e-16)
+            assert min(0.0, dp) <= y <= max(0.0, dp)
