@@ -1,0 +1,309 @@
+"""The dampers against conservation laws, limits, each other and step-size refinement."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import last_cycle, sine_run
+
+from damper import (ATMOSPHERIC_PRESSURE, DynamicDamper, LinearDamper, QuasiStaticDamper, make_damper,
+                    tabulate_force_map)
+from damper import _kernels as k
+from damper.models import chamber_geometry
+
+
+def test_damper_package_does_not_import_mujoco():
+    code = "import sys, damper; assert 'mujoco' not in sys.modules, 'damper imported mujoco'"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("cls", [DynamicDamper, QuasiStaticDamper])
+def test_static_equilibrium_is_the_gas_force(cls, params):
+    d = cls(params)
+    a_rod = chamber_geometry(params)["rod_area"]
+    p = d.pressures
+    assert p["rebound"] == p["compression"] == p["reserve"] == pytest.approx(params.gas.charge_pressure, rel=1e-9)
+    # at rest the rod carries only the gas push-out force -(p_gas - p_atm) A_rod
+    assert d.force == pytest.approx(-(params.gas.charge_pressure - ATMOSPHERIC_PRESSURE) * a_rod, rel=1e-9)
+    for _ in range(2000):
+        force = d.step(0.0, 0.0, 1e-3)
+    assert force == pytest.approx(-(params.gas.charge_pressure - ATMOSPHERIC_PRESSURE) * a_rod, abs=1e-6)
+
+
+def test_static_pressure_follows_the_gas_law(params):
+    d = DynamicDamper(params)
+    a_rod = chamber_geometry(params)["rod_area"]
+    x = -0.05  # compressed: the rod volume enters and squeezes the gas
+    p = d.static_pressure(x)
+    # incompressible-oil estimate p_g0 (V_g0 / (V_g0 + A_rod x))^n; the oil's own compression
+    # changes it by about (V_R + V_C) / beta_eff / (V_g / (n p)) ~ 0.1 %
+    estimate = params.gas.charge_pressure * (params.gas.volume / (params.gas.volume + a_rod * x)) ** 1.2
+    assert p == pytest.approx(estimate, rel=2e-3)
+    assert p > params.gas.charge_pressure
+
+
+def test_quasi_static_and_dynamic_agree_at_low_frequency(params):
+    # 0.5 Hz, +-25 mm: the chambers' hydraulic time constants (~1 ms) are 300 times shorter
+    # than the stroke period, so compressibility must not change the force beyond 2 %
+    f = 0.5
+    _, _, _, f_dyn = sine_run(DynamicDamper(params), 0.025, f, dt=1e-3)
+    _, _, _, f_qs = sine_run(QuasiStaticDamper(params), 0.025, f, dt=1e-3)
+    f_dyn, f_qs = last_cycle([f_dyn, f_qs], f)
+    peak = np.abs(f_qs).max()
+    assert np.abs(f_dyn - f_qs).max() <= 0.02 * peak
+
+
+def _fv_loop_area(frequency, model, peak_velocity=0.3):
+    """|closed integral F dv|: zero for a force that depends on velocity alone; lag opens it."""
+    amplitude = peak_velocity / (2 * math.pi * frequency)
+    dt = min(1e-3, 1 / (frequency * 1000))
+    _, _, v, force = sine_run(model, amplitude, frequency, dt=dt)
+    v, force = last_cycle([v, force], frequency, dt)
+    v = np.append(v, v[0])
+    force = np.append(force, force[0])
+    return abs(np.sum(0.5 * (force[1:] + force[:-1]) * np.diff(v)))
+
+
+def test_hysteresis_grows_with_frequency(params):
+    areas = [_fv_loop_area(f, DynamicDamper(params)) for f in (1.0, 4.0, 12.0)]
+    assert areas[0] < areas[1] < areas[2]
+    # the quasi-static model has no lag: its loop at 12 Hz is far thinner than the dynamic one
+    assert _fv_loop_area(12.0, QuasiStaticDamper(params)) < 0.1 * areas[2]
+
+
+@pytest.mark.parametrize(("amplitude", "frequency"), [(0.025, 2.0), (0.025, 6.0), (0.005, 12.0), (0.001, 30.0)])
+def test_halving_the_step_changes_peak_forces_below_half_percent(params, amplitude, frequency):
+    peaks = []
+    for dt in (1e-3, 5e-4):
+        _, _, _, force = sine_run(DynamicDamper(params), amplitude, frequency, dt=dt)
+        (force,) = last_cycle([force], frequency, dt)
+        peaks.append((force.max(), force.min()))
+    (hi1, lo1), (hi2, lo2) = peaks
+    assert abs(hi1 / hi2 - 1) < 5e-3 and abs(lo1 / lo2 - 1) < 5e-3
+
+
+def test_oil_is_conserved_over_many_cycles(params):
+    """Oil content: R + C + reserve stays the fill, and the damper returns to its rest state.
+
+    The reserve holds the fill minus R and C, so the sum is conserved by construction; what
+    this checks is that no step creates or loses oil through the chamber volumes: after 50
+    cycles at 5 Hz and a rest, every chamber is back at the static pressure and content.
+    """
+    d = DynamicDamper(params)
+    start = d.oil_content()
+    total = sum(start.values())
+    sine_run(d, 0.025, 5.0, cycles=50)
+    mid = d.oil_content()
+    balance_error = abs(sum(mid.values()) - total) / total
+    print(f"oil balance error after 50 cycles: {balance_error:.2e} (relative)")
+    assert balance_error < 1e-14
+    x_end = 0.025 * math.sin(2 * math.pi * 50)  # = 0 up to rounding
+    for _ in range(3000):
+        d.step(x_end, 0.0, 1e-3)
+    p_static = d.static_pressure(x_end)
+    for name in ("rebound", "compression", "reserve"):
+        assert d.pressures[name] == pytest.approx(p_static, rel=1e-6)
+    for name, content in d.oil_content().items():
+        assert content == pytest.approx(start[name], rel=1e-9, abs=1e-15)
+
+
+@pytest.mark.parametrize("cls", [DynamicDamper, QuasiStaticDamper])
+@pytest.mark.parametrize("frequency", [1.0, 4.0, 10.0])
+def test_dissipated_energy_equals_loop_area(cls, params, frequency):
+    amplitude, dt = 0.025, 1 / (frequency * 1000)
+    d = cls(params)
+    t, x, _, force = sine_run(d, amplitude, frequency, dt=dt, cycles=2)
+    e_after_one = None
+    n = len(t) // 2
+    # redo the second cycle alone to get the model's own heat count over it
+    d2 = cls(params)
+    sine_run(d2, amplitude, frequency, dt=dt, cycles=1)
+    e_after_one = d2.dissipated_energy
+    heat = d.dissipated_energy - e_after_one
+    xs = np.concatenate([[x[n - 1]], x[n:]])
+    fs = np.concatenate([[force[n - 1]], force[n:]])
+    work = np.sum(0.5 * (fs[1:] + fs[:-1]) * np.diff(xs))
+    assert heat > 0.0 and work > 0.0
+    # the loop area (work done on the damper) equals the heat its valves and seal make; the
+    # gas spring and the oil's compression store energy but return it over a closed cycle.
+    # Left over: trapezoidal quadrature and the throttled oil's expansion, < 0.3 %.
+    assert work == pytest.approx(heat, rel=3e-3)
+
+
+def test_linear_damper_loop_work_is_pi_c_omega_a_squared():
+    c, amplitude, frequency = 1800.0, 0.02, 3.0
+    dt = 1 / (frequency * 2000)
+    d = LinearDamper(c)
+    t, x, v, force = sine_run(d, amplitude, frequency, dt=dt, cycles=1)
+    np.testing.assert_allclose(force, c * v, rtol=1e-15)
+    x = np.concatenate([[0.0], x])  # the cycle starts at t = 0, x = 0, F = c A w
+    force = np.concatenate([[c * v[-1]], force])
+    work = np.sum(0.5 * (force[1:] + force[:-1]) * np.diff(x))
+    exact = math.pi * c * 2 * math.pi * frequency * amplitude**2
+    # trapezoid over 2000 samples of a smooth periodic integrand: error far below 1e-5
+    assert work == pytest.approx(exact, rel=1e-5)
+    assert d.dissipated_energy == pytest.approx(exact, rel=1e-5)
+
+
+def test_linear_damper_asymmetric_and_semi_active():
+    d = LinearDamper(2000.0, 800.0, soft_ratio=0.25, time_constant=0.01)
+    assert d.step(0.0, 0.5, 1e-3) == pytest.approx(1000.0)
+    assert d.step(0.0, -0.5, 1e-3) == pytest.approx(-400.0)
+    for _ in range(1000):  # 1 s >> 10 ms lag: fully soft
+        force = d.step(0.0, 0.5, 1e-3, command=1.0)
+    assert force == pytest.approx(0.25 * 1000.0, rel=1e-12)
+
+
+def test_one_way_valves_never_pass_reverse_flow(params):
+    d = DynamicDamper(params)
+    omega = 2 * math.pi * 8.0
+    for i in range(1, 400):
+        t = i * 2.5e-4
+        d.step(0.02 * math.sin(omega * t), 0.02 * omega * math.cos(omega * t), 2.5e-4)
+        flows = d.flows
+        for name in ("rebound", "bypass", "compression", "intake"):
+            assert flows[f"{name}_valve"] >= 0.0
+        v = 0.02 * omega * math.cos(omega * t)
+        p = d.pressures
+        if p["rebound"] < p["compression"]:
+            assert flows["rebound_valve"] == 0.0
+        if p["compression"] < p["reserve"]:
+            assert flows["compression_valve"] == 0.0
+        if p["compression"] > p["reserve"]:
+            assert flows["intake_valve"] == 0.0
+        assert math.isfinite(v)
+
+
+def _robust_cases():
+    # (amplitude, frequency) with peak velocity <= 3 m/s, f <= 30 Hz, within the +-60 mm travel
+    out = []
+    for amplitude in (0.0005, 0.002, 0.01, 0.03, 0.06):
+        for frequency in (0.5, 5.0, 15.0, 30.0):
+            if 2 * math.pi * frequency * amplitude <= 3.0:
+                out.append((amplitude, frequency))
+    out.append((0.06, 3.0 / (2 * math.pi * 0.06)))  # full travel at 3 m/s
+    out.append((0.016, 30.0))  # 3 m/s at 30 Hz
+    return out
+
+
+@pytest.mark.parametrize("fidelity", ["dynamic", "quasi-static"])
+def test_no_nan_over_the_operating_envelope(params, fidelity):
+    p_vap = params.oil.vapour_pressure
+    for amplitude, frequency in _robust_cases():
+        d = make_damper(fidelity, params)
+        dt = min(1e-3, 1 / (frequency * 200))
+        _, _, _, force = sine_run(d, amplitude, frequency, dt=dt, cycles=2)
+        assert np.all(np.isfinite(force)), (amplitude, frequency)
+        assert min(d.pressures.values()) >= p_vap * (1 - 1e-12)
+
+
+def _cavitating(params):
+    # an undersized check valve: C cannot refill fast enough in rebound
+    return params.replace(**{"base.check_valve.port_area": 1e-6, "base.check_valve.spring_preload": 60.0,
+                             "base.check_disc_orifices.count": 0})
+
+
+def test_cavitation_void_forms_and_force_stays_finite(params):
+    p = _cavitating(params)
+    d = DynamicDamper(p)
+    omega, amplitude, dt = 2 * math.pi * 6.0, 0.025, 1e-4
+    d.reset(0.0, amplitude * omega)
+    voids, p_c = [], []
+    for i in range(1, int(0.5 / dt)):
+        t = i * dt
+        assert math.isfinite(d.step(amplitude * math.sin(omega * t), amplitude * omega * math.cos(omega * t), dt))
+        voids.append(d.readout["void_compression"])
+        p_c.append(d.pressures["compression"])
+    assert max(voids) > 0.0  # a vapour void opened in C ...
+    assert min(p_c) == pytest.approx(p.oil.vapour_pressure)  # ... held at the vapour pressure
+    assert voids[-1] < max(voids)  # ... and collapsed again in compression
+    # the quasi-static model holds C at the vapour pressure too
+    q = QuasiStaticDamper(p)
+    q.reset(0.0, 1.0)
+    q.step(0.0, 1.0, 1e-3)
+    assert q.pressures["compression"] == pytest.approx(p.oil.vapour_pressure)
+
+
+def test_copy_is_independent_and_identical(params):
+    a = DynamicDamper(params)
+    for i in range(50):
+        a.step(1e-4 * i, 0.1, 1e-3)
+    b = a.copy()
+    fa = [a.step(5e-3 + 1e-4 * i, 0.1, 1e-3) for i in range(50)]
+    fb = [b.step(5e-3 + 1e-4 * i, 0.1, 1e-3) for i in range(50)]
+    assert fa == fb  # bit for bit
+    b.step(0.0, -1.0, 1e-3)
+    assert a.force == fa[-1]
+
+
+def test_reset_restores_the_fresh_state(params):
+    a = DynamicDamper(params)
+    fresh = a.readout
+    sine_run(a, 0.02, 3.0)
+    a.reset()
+    assert a.readout == fresh
+
+
+def test_semi_active_command_zero_is_passive_and_opening_softens(params):
+    passive = DynamicDamper(params.replace(**{"semi_active.max_area": 0.0}))
+    adjustable = DynamicDamper(params)
+    _, _, _, f0 = sine_run(passive, 0.02, 2.0)
+    _, _, _, f1 = sine_run(adjustable, 0.02, 2.0, command=0.0)
+    np.testing.assert_array_equal(f0, f1)
+    _, _, _, f_open = sine_run(adjustable, 0.02, 2.0, command=1.0)
+    assert f_open.max() < 0.5 * f0.max()
+    assert f_open.min() > f0.min()
+
+
+def test_semi_active_opening_follows_first_order_lag(params):
+    d = DynamicDamper(params)
+    tau = params.semi_active.time_constant
+    for i in range(1, 31):
+        d.step(0.0, 0.0, 1e-3, command=1.0)
+        # exact solution of du/dt = (1 - u) / tau from u = 0
+        assert d.command_opening == pytest.approx(1 - math.exp(-i * 1e-3 / tau), rel=1e-12)
+
+
+def test_force_map_and_its_inverse(params):
+    fmap = tabulate_force_map(params, velocities=np.linspace(-1, 1, 21), commands=np.linspace(0, 1, 6))
+    q = QuasiStaticDamper(params)
+    q.reset(0.0, 0.5)
+    assert fmap.force(0.5, 0.0) == pytest.approx(q.step(0.0, 0.5, 1e-3), rel=1e-12)
+    rebound = fmap.forces[fmap.velocities > 0.05]
+    assert np.all(np.diff(rebound, axis=1) < 0)  # opening the bypass lowers the force
+    for v in (-0.6, 0.3, 0.8):
+        for u in (0.1, 0.5, 0.9):
+            assert fmap.command_for_force(v, fmap.force(v, u)) == pytest.approx(u, abs=1e-9)
+    assert fmap.command_for_force(0.5, 1e6) == 0.0  # stiffer than passive: hardest possible
+    assert fmap.command_for_force(0.5, -300.0) == 1.0  # a push in rebound: softest possible
+
+
+@pytest.mark.parametrize("cls", [DynamicDamper, QuasiStaticDamper, LinearDamper])
+@pytest.mark.parametrize(
+    ("position", "velocity", "dt", "command", "field"),
+    [(math.nan, 0.0, 1e-3, 0.0, "position"), (0.0, math.inf, 1e-3, 0.0, "velocity"), (0.0, 0.0, 0.0, 0.0, "dt"),
+     (0.0, 0.0, 1e-3, 1.5, "command"), (0.0, 0.0, 1e-3, -0.1, "command")],
+)
+def test_bad_step_input_names_the_argument(cls, position, velocity, dt, command, field):
+    d = cls() if cls is LinearDamper else cls(None)
+    with pytest.raises(ValueError, match=field):
+        d.step(position, velocity, dt, command)
+
+
+def test_position_beyond_the_chambers_is_an_error(params):
+    d = DynamicDamper(params)
+    with pytest.raises(ValueError, match=r"position = 0\.5 m is outside"):
+        d.step(0.5, 0.0, 1e-3)
+
+
+def test_unknown_fidelity_and_bad_options():
+    with pytest.raises(ValueError, match="quasi-static"):
+        make_damper("magic")
+    with pytest.raises(ValueError, match="max_substep"):
+        DynamicDamper(max_substep=0.0)
+    with pytest.raises(ValueError, match="soft_ratio"):
+        LinearDamper(1000.0, soft_ratio=0.0)
+    with pytest.raises(TypeError):
+        DynamicDamper(None, substep=1e-4)
