@@ -89,7 +89,8 @@ S_DPC = 29
 S_NUR_PREV = 30  # contents one substep earlier (BDF2 history) [m^3]
 S_NUC_PREV = 31
 S_H_PREV = 32  # length of the last substep [s]; 0 after a reset (first substep: Euler)
-S_SIZE = 33
+S_QS_GUESS = 33  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
+S_SIZE = 36
 
 # Newton stops once its next update is below _TOL_P in pressure terms and applies that
 # update without another evaluation. Newton's error after an update d is quadratic, about
@@ -592,43 +593,41 @@ def _balance(which, p, target, p_vap, opening, T, P, S):
 
 
 @njit(cache=True)
-def _solve_balance(which, target, p_vap, opening, T, P, S, lower):
-    """Root ``p >= lower`` of a decreasing balance: bracket by growing steps, then
-    Newton's method safeguarded by bisection. Returns ``lower`` if the balance is already
-    negative there (the flow cannot be reached from above ``lower``)."""
-    p = max(0.0, lower)
-    r = _balance(which, p, target, p_vap, opening, T, P, S)[0]
+def _solve_balance(which, target, p_vap, opening, T, P, S, lower, slot):
+    """Root ``p >= lower`` of a decreasing balance (see :func:`_balance`).
+
+    Newton's method from the last solution (``S[S_QS_GUESS + slot]``), keeping the tightest
+    bracket seen; a step that leaves it is replaced by bisection, or by a growing step while
+    one side is still open. Returns ``lower`` if the balance is already negative there (the
+    flow cannot be reached from above ``lower``).
+    """
+    lo = lower
+    hi = math.inf
+    p = max(S[S_QS_GUESS + slot], lower)
     width = 1e4
-    if r > 0.0:
-        lo = p
-        hi = p + width
-        while _balance(which, hi, target, p_vap, opening, T, P, S)[0] > 0.0 and hi < 1e12:
-            lo = hi
-            width *= 4.0
-            hi = lo + width
-    else:
-        hi = p
-        if lower > -math.inf:
-            return lower
-        lo = p - width
-        while _balance(which, lo, target, p_vap, opening, T, P, S)[0] <= 0.0 and lo > -1e12:
-            hi = lo
-            width *= 4.0
-            lo = hi - width
-    p = 0.5 * (lo + hi)
     scale = abs(target) + 1e-12
-    for _ in range(200):
+    for _ in range(300):
         r, dr = _balance(which, p, target, p_vap, opening, T, P, S)
         if r > 0.0:
             lo = p
         else:
+            if p == lower:
+                break
             hi = p
         if abs(r) <= 1e-11 * scale or hi - lo <= 1e-9 * (abs(p) + 1.0):
             break
-        p_new = p - r / dr if dr < 0.0 else 0.5 * (lo + hi)
+        p_new = p - r / dr if dr < 0.0 else math.nan
         if not (lo < p_new < hi):
-            p_new = 0.5 * (lo + hi)
+            if hi == math.inf:
+                p_new = p + width
+                width *= 4.0
+            elif lo == -math.inf:
+                p_new = p - width
+                width *= 4.0
+            else:
+                p_new = 0.5 * (lo + hi)
         p = p_new
+    S[S_QS_GUESS + slot] = p
     return p
 
 
@@ -651,13 +650,13 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
     pe = P[P_PG0] * math.exp(P[P_NPOLY] * math.log(P[P_VG0] / vg))
     S[O_PE] = pe
     p_vap = P[P_PVAP]
-    pc = pe + _solve_balance(1, -P[P_AROD] * v1, p_vap, u, T, P, S, -math.inf)
+    pc = pe + _solve_balance(1, -P[P_AROD] * v1, p_vap, u, T, P, S, -math.inf, 0)
     pc = max(pc, p_vap)
-    pr = pc + _solve_balance(0, P[P_AR] * v1, p_vap, u, T, P, S, -math.inf)
+    pr = pc + _solve_balance(0, P[P_AR] * v1, p_vap, u, T, P, S, -math.inf, 1)
     if pr < p_vap:
         pr = p_vap
         # C's outflow A_p |v| splits into the piston (to the cavitating R) and the base
-        pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap)
+        pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap, 2)
     qrc, grc, qce, gce, vrc, vce = network_flows(pr, pc, pe, u, P, T, S)
     force, friction = rod_force(pr, pc, v1, P)
     power = vrc * (pr - pc) + vce * (pc - pe) + friction * v1
