@@ -24,6 +24,15 @@ The hydraulic network (paper Fig. 4, read as two passages per valve assembly)::
 Valves are one-way in the direction of the arrow; holes and disc orifices pass both ways.
 Each node ``n_k`` is a massless cavity whose pressure follows from flow continuity.
 
+Why two passages per assembly: the paper's flow descriptions can also be read as one chain
+``C -[rebound valve | its orifices]- holes -[by-pass valve | its orifices]- R``. Taken
+literally, every rebound flow must then pass the by-pass disc's orifices and every
+compression flow the rebound disc's orifices, so the same orifices would be the low-speed
+bleed (about 1 mm^2) and carry the full flow at 1 m/s (7e-4 m^3/s, which through 2 mm^2
+takes about 40 MPa): no realistic damper results. Fig. 4 pairs the circular piston holes with
+the rebound valve, the rectangular ones with the by-pass valve, and likewise in the base; the
+two-passage reading keeps every element and the paper's account of which disc opens when.
+
 All models share one interface: ``step(position, velocity, dt, command=0.0) -> force``
 advances the model over a host step of length ``dt`` that ends at the given position and
 velocity; ``reset``, ``copy``, ``force``, ``pressures``, ``flows`` and ``readout`` complete it.
@@ -54,7 +63,8 @@ __all__ = [
 
 DEFAULT_MAX_SUBSTEP = 5e-4
 """Default longest BDF2 substep of the dynamic model [s] (2 substeps per 1 ms host step;
-loop shapes within 0.6 % of a 10 us reference up to 30 Hz, see tests/test_dynamic.py)."""
+whole loops within 0.6 % of peak force of a 10 us reference up to 30 Hz, see
+``tests/test_models.py::test_default_substep_loop_shape_converged``)."""
 
 PASSAGES = ("rebound", "bypass", "compression", "intake")
 """Names of the four passages, in kernel order."""

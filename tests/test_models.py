@@ -307,3 +307,14 @@ def test_unknown_fidelity_and_bad_options():
         LinearDamper(1000.0, soft_ratio=0.0)
     with pytest.raises(TypeError):
         DynamicDamper(None, substep=1e-4)
+
+
+@pytest.mark.parametrize(("amplitude", "frequency"), [(0.025, 6.4), (0.001, 30.0)])
+def test_default_substep_loop_shape_converged(params, amplitude, frequency):
+    # the whole last cycle at the default 0.5 ms substeps against 10 us substeps: BDF2 is
+    # second order, measured 0.45 % and 0.56 % of the peak force; 1 % leaves room for noise
+    # in the valve-opening instants
+    _, _, _, coarse = sine_run(DynamicDamper(params), amplitude, frequency)
+    _, _, _, fine = sine_run(DynamicDamper(params, max_substep=1e-5), amplitude, frequency)
+    coarse, fine = last_cycle([coarse, fine], frequency)
+    assert np.abs(coarse - fine).max() <= 0.01 * np.abs(fine).max()
