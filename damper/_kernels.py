@@ -349,6 +349,18 @@ def rod_force(p_r, p_c, velocity, P):
 
 
 @njit(cache=True)
+def _store_readouts(S, p_r, p_c, p_e, gas_volume, force, friction, power):
+    """Write the readouts both fidelities share at the end of a step."""
+    S[O_PR] = p_r
+    S[O_PC] = p_c
+    S[O_PE] = p_e
+    S[O_VG] = gas_volume
+    S[O_FORCE] = force
+    S[O_FFRIC] = friction
+    S[O_POWER] = power
+
+
+@njit(cache=True)
 def _hermite(x0, v0, x1, v1, dt, s):
     """Cubic Hermite position and velocity at fraction s of a step of length dt."""
     s2 = s * s
@@ -487,15 +499,9 @@ def _implicit_substep(S, P, T, x, v, h, opening):
     S[S_NUR] = nur
     S[S_NUC] = nuc
     S[S_EDISS] += h * power
-    S[O_PR] = pr
-    S[O_PC] = pc
-    S[O_PE] = pe
+    _store_readouts(S, pr, pc, pe, vg, force, friction, power)
     S[O_VOIDR] = void_r
     S[O_VOIDC] = void_c
-    S[O_VG] = vg
-    S[O_FORCE] = force
-    S[O_FFRIC] = friction
-    S[O_POWER] = power
     S[O_NEWTON] += evaluations
     return True
 
@@ -663,12 +669,7 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
     S[S_EDISS] += 0.5 * dt * (power + S[O_POWER])
     S[S_X] = x1
     S[S_V] = v1
-    S[O_PR] = pr
-    S[O_PC] = pc
-    S[O_VG] = vg
-    S[O_FORCE] = force
-    S[O_FFRIC] = friction
-    S[O_POWER] = power
+    _store_readouts(S, pr, pc, pe, vg, force, friction, power)
     S[O_SUBSTEPS] = 1.0
     return force
 
