@@ -86,11 +86,12 @@ O_NEWTON = 26  # Newton iterations used in the last step
 O_SUBSTEPS = 27  # substeps used in the last step
 S_DPR = 28  # last substep's change of p_R (pressure predictor) [Pa]
 S_DPC = 29
-S_NUR_PREV = 30  # contents one substep earlier (BDF2 history) [m^3]
-S_NUC_PREV = 31
-S_H_PREV = 32  # length of the last substep [s]; 0 after a reset (first substep: Euler)
-S_QS_GUESS = 33  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
-S_SIZE = 36
+S_DSTAGE = 30  # pressure change of each stage of the last substep, (A, B, C) x (R, C) [Pa]
+S_DSTAGE_OLD = 36  # the same one substep earlier
+S_QS_GUESS = 42  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
+S_CORE = 45  # entries above are the state and readouts
+S_BACKUP = 45  # a copy of them taken at the start of each dynamic step (restored on a retry)
+S_SIZE = 2 * S_CORE
 
 # Newton stops once its next update is below _TOL_P in pressure terms and applies that
 # update without another evaluation. Newton's error after an update d is quadratic, about
@@ -361,16 +362,6 @@ def _store_readouts(S, p_r, p_c, p_e, gas_volume, force, friction, power):
 
 
 @njit(cache=True)
-def _hermite(x0, v0, x1, v1, dt, s):
-    """Cubic Hermite position and velocity at fraction s of a step of length dt."""
-    s2 = s * s
-    s3 = s2 * s
-    x = (2 * s3 - 3 * s2 + 1) * x0 + (s3 - 2 * s2 + s) * dt * v0 + (-2 * s3 + 3 * s2) * x1 + (s3 - s2) * dt * v1
-    v = ((6 * s2 - 6 * s) * (x0 - x1)) / dt + (3 * s2 - 4 * s + 1) * v0 + (3 * s2 - 2 * s) * v1
-    return x, v
-
-
-@njit(cache=True)
 def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
     """Newton's starting point: the oil content that continues the pressure linearly.
 
@@ -387,11 +378,8 @@ def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
 
 @njit(cache=True)
 def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
-    """Residuals ``nu - nu0 + h (net outflow)`` of a substep, the pieces of their Jacobian and
-    the volume flows Q_RC, Q_CE (for the heat rate).
-
-    ``nu0`` and ``h`` are the BDF2 history combination and effective step (see
-    :func:`_implicit_substep`)."""
+    """Residuals ``nu - nu0 + h Q_out(nu)`` of an implicit stage, the pieces of their
+    Jacobian and the volume flows Q_RC, Q_CE (for the heat rate)."""
     pr, dpr, void_r = oil_pressure(nur, vr, P)
     pc, dpc, void_c = oil_pressure(nuc, vc, P)
     pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
@@ -403,62 +391,52 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
 
 
 @njit(cache=True)
-def _implicit_substep(S, P, T, x, v, h, opening):
-    """One BDF2 substep of the two chamber contents; False if Newton fails.
+def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, opening):
+    """Solve one implicit stage ``nu - base + h Q_out(nu) = 0`` for the contents of R and C.
 
-    Unknowns nu_R, nu_C at the end of the substep (the reserve holds the rest of the fixed
-    oil fill, so oil is conserved by construction). The variable-step BDF2 formula
-    (L-stable, second order; step ratio w = h / h_prev; w = 0 gives implicit Euler, used
-    for the first substep after a reset) reads
+    ``Q_out = Q_RC`` for R and ``Q_CE - Q_RC`` for C, all pressures at the stage's contents
+    and chamber volumes ``V_R = V_R0 - (A_p - A_rod) x``, ``V_C = V_C0 + A_p x``.
 
-        nu - a1 nu^n + a2 nu^(n-1) + b h Q_out(nu) = 0,
-        a1 = (1 + w)^2 / (1 + 2w),  a2 = w^2 / (1 + 2w),  b = (1 + w) / (1 + 2w),
+    Newton's method from ``start``. Orifice flows grow like sqrt(dp), on which plain Newton
+    steps overshoot across dp = 0 and can cycle; a backtracking line search on the
+    pressure-scaled residual norm (Armijo rule) prevents that. It stops when the
+    pressure-equivalent of the next update is below ``_TOL_P`` in every chamber and in the
+    reserve; that update is applied with the flows of the last evaluation (they differ from
+    the final ones by less than the tolerance).
 
-    with ``Q_out = Q_RC`` for R and ``Q_CE - Q_RC`` for C, all pressures evaluated at the
-    new contents and the new chamber volumes ``V_R = V_R0 - (A_p - A_rod) x``,
-    ``V_C = V_C0 + A_p x``.
-
-    Newton's method starts from the contents that continue each pressure linearly. Orifice
-    flows grow like sqrt(dp), on which plain Newton steps overshoot across dp = 0 and can
-    cycle; a backtracking line search on the pressure-scaled residual norm (Armijo rule)
-    prevents that. It stops when the pressure-equivalent of the next update is below ``_TOL_P``
-    in every chamber and in the reserve; that update is applied with the flows of the last
-    evaluation (they differ from the final ones by less than the tolerance).
+    Returns
+    -------
+    tuple
+        ok, nu_R, nu_C, p_R, p_C, p_E, void_R, void_C, gas volume, volume flows Q_RC, Q_CE,
+        flow evaluations.
     """
     vr = P[P_VR0] - P[P_AR] * x
     vc = P[P_VC0] + P[P_AP] * x
     scale_r = P[P_BETA] / vr  # residual [m^3] -> pressure-equivalent [Pa]
     scale_c = P[P_BETA] / vc
-    w = h / S[S_H_PREV] if S[S_H_PREV] > 0.0 else 0.0
-    a1 = (1.0 + w) * (1.0 + w) / (1.0 + 2.0 * w)
-    a2 = w * w / (1.0 + 2.0 * w)
-    h_bdf = h * (1.0 + w) / (1.0 + 2.0 * w)
-    nur_now = S[S_NUR]
-    nuc_now = S[S_NUC]
-    nur0 = a1 * nur_now - a2 * S[S_NUR_PREV]
-    nuc0 = a1 * nuc_now - a2 * S[S_NUC_PREV]
-    nur = _predict_content(nur_now, S[S_DNUR], S[O_PR], S[S_DPR], S[O_VOIDR], vr, P)
-    nuc = _predict_content(nuc_now, S[S_DNUC], S[O_PC], S[S_DPC], S[O_VOIDC], vc, P)
-    if nur <= 0.0 or nuc <= 0.0 or P[P_NUTOT] - nur - nuc <= 0.0:
-        nur = nur_now
-        nuc = nuc_now
+    nur = start_r
+    nuc = start_c
+    if not (nur > 0.0 and nuc > 0.0 and P[P_NUTOT] - nur - nuc > 0.0):
+        nur = base_r
+        nuc = base_c
     rr, rc, pr, dpr, pc, dpc, pe, dpe, qrc, grc, qce, gce = _residual(
-        S, P, T, nur, nuc, nur0, nuc0, vr, vc, h_bdf, opening)
+        S, P, T, nur, nuc, base_r, base_c, vr, vc, h, opening)
+    fail = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     if not math.isfinite(pe):
-        return False
+        return fail
     merit = (rr * scale_r) ** 2 + (rc * scale_c) ** 2
     converged = False
     evaluations = 1
     for _ in range(_MAX_NEWTON):
-        j11 = 1.0 + h_bdf * grc * dpr
-        j12 = -h_bdf * grc * dpc
-        j21 = -h_bdf * grc * dpr + h_bdf * gce * dpe
-        j22 = 1.0 + h_bdf * grc * dpc + h_bdf * gce * (dpc + dpe)
+        j11 = 1.0 + h * grc * dpr
+        j12 = -h * grc * dpc
+        j21 = -h * grc * dpr + h * gce * dpe
+        j22 = 1.0 + h * grc * dpc + h * gce * (dpc + dpe)
         det = j11 * j22 - j12 * j21
         d_r = (-rr * j22 + rc * j12) / det
         d_c = (-rc * j11 + rr * j21) / det
         if not (math.isfinite(d_r) and math.isfinite(d_c)):
-            return False
+            return fail
         if abs(d_r) * dpr <= _TOL_P and abs(d_c) * dpc <= _TOL_P and abs(d_r + d_c) * dpe <= _TOL_P:
             nur += d_r
             nuc += d_c
@@ -470,39 +448,105 @@ def _implicit_substep(S, P, T, x, v, h, opening):
             nuc_t = nuc + step * d_c
             if nur_t > 0.0 and nuc_t > 0.0 and P[P_NUTOT] - nur_t - nuc_t > 0.0:
                 rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t = _residual(
-                    S, P, T, nur_t, nuc_t, nur0, nuc0, vr, vc, h_bdf, opening)
+                    S, P, T, nur_t, nuc_t, base_r, base_c, vr, vc, h, opening)
                 evaluations += 1
                 merit_t = (rr_t * scale_r) ** 2 + (rc_t * scale_c) ** 2
                 if math.isfinite(pe_t) and merit_t <= (1.0 - 1e-4 * step) * merit:
                     break
             step *= 0.5
         else:
-            return False
+            return fail
         nur, nuc = nur_t, nuc_t
         rr, rc, pr, dpr, pc, dpc, pe, dpe = rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t
         qrc, grc, qce, gce = qrc_t, grc_t, qce_t, gce_t
         merit = merit_t
-    if not converged:
-        return False
+    if not converged or nur <= 0.0 or nuc <= 0.0 or P[P_NUTOT] - nur - nuc <= 0.0:
+        return fail
     pr, dpr, void_r = oil_pressure(nur, vr, P)
     pc, dpc, void_c = oil_pressure(nuc, vc, P)
     pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
-    force, friction = rod_force(pr, pc, v, P)
-    power = qrc * (pr - pc) + qce * (pc - pe) + friction * v
-    S[S_DNUR] = nur - nur_now
-    S[S_DNUC] = nuc - nuc_now
-    S[S_NUR_PREV] = nur_now
-    S[S_NUC_PREV] = nuc_now
-    S[S_H_PREV] = h
-    S[S_DPR] = pr - S[O_PR]
-    S[S_DPC] = pc - S[O_PC]
+    return True, nur, nuc, pr, pc, pe, void_r, void_c, vg, qrc, qce, evaluations
+
+
+@njit(cache=True)
+def _extrapolate(S, i):
+    """Next change of stage quantity ``i`` from its last two: ``2 d1 - d0``."""
+    return 2.0 * S[S_DSTAGE + i] - S[S_DSTAGE_OLD + i]
+
+
+@njit(cache=True)
+def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_mid, opening_end):
+    """One substep of extrapolated implicit Euler; False if a Newton solve fails.
+
+    For ``dnu/dt = -Q_out(nu, t)``: one implicit-Euler step of ``h`` gives ``nu_A``, two of
+    ``h/2`` give ``nu_B``; ``nu^(n+1) = 2 nu_B - nu_A`` (Richardson extrapolation). The
+    result is second order and L-stable, ``R(z) = 2/(1 - z/2)^2 - 1/(1 - z)``, with
+    ``R(z) >= -0.04`` for all real ``z < 0``: when a bump stop or a landing tyre puts a
+    kink into the stroke, it overshoots by at most 4 % of the jump (two-stage SDIRK and BDF2,
+    also second order and L-stable, reach -0.21: 20 % overshoot, found in a test with a
+    velocity reversing at 1 m/s). It is one-step, so no history carries a kink forward. The
+    heat is extrapolated in the same way. Each Newton iteration starts from the contents
+    that continue the pressures linearly.
+    """
+    nur_n = S[S_NUR]
+    nuc_n = S[S_NUC]
+    pr_n = S[O_PR]
+    pc_n = S[O_PC]
+    vr_end = P[P_VR0] - P[P_AR] * x_end
+    vc_end = P[P_VC0] + P[P_AP] * x_end
+    vr_mid = P[P_VR0] - P[P_AR] * x_mid
+    vc_mid = P[P_VC0] + P[P_AP] * x_mid
+    # each stage starts from the pressures that extrapolate its own changes of the last two
+    # substeps quadratically (the stage solutions are smooth in time; error ~ h^3 d3p/dt3)
+    # A: one step of h
+    start_r = _predict_content(nur_n, 0.0, pr_n, _extrapolate(S, 0), S[O_VOIDR], vr_end, P)
+    start_c = _predict_content(nuc_n, 0.0, pc_n, _extrapolate(S, 1), S[O_VOIDC], vc_end, P)
+    ok, nur_a, nuc_a, pr_a, pc_a, pe_a, _a1, _a2, _a3, qrc_a, qce_a, ev_a = _stage(
+        S, P, T, x_end, h, nur_n, nuc_n, start_r, start_c, opening_end)
+    if not ok:
+        return False
+    friction_a = P[P_FC] * math.tanh(v_end / P[P_VS])
+    power_a = qrc_a * (pr_a - pc_a) + qce_a * (pc_a - pe_a) + friction_a * v_end
+    # B: two steps of h/2
+    start_r = _predict_content(nur_n, 0.0, pr_n, _extrapolate(S, 2), S[O_VOIDR], vr_mid, P)
+    start_c = _predict_content(nuc_n, 0.0, pc_n, _extrapolate(S, 3), S[O_VOIDC], vc_mid, P)
+    ok, nur_b, nuc_b, pr_b, pc_b, pe_b, void_rb, void_cb, _b3, qrc_b, qce_b, ev_b = _stage(
+        S, P, T, x_mid, 0.5 * h, nur_n, nuc_n, start_r, start_c, opening_mid)
+    if not ok:
+        return False
+    friction_b = P[P_FC] * math.tanh(v_mid / P[P_VS])
+    power_b = qrc_b * (pr_b - pc_b) + qce_b * (pc_b - pe_b) + friction_b * v_mid
+    start_r = _predict_content(nur_b, 0.0, pr_b, _extrapolate(S, 4), void_rb, vr_end, P)
+    start_c = _predict_content(nuc_b, 0.0, pc_b, _extrapolate(S, 5), void_cb, vc_end, P)
+    ok, nur_c, nuc_c, pr_c, pc_c, pe_c, _c1, _c2, _c3, qrc_c, qce_c, ev_c = _stage(
+        S, P, T, x_end, 0.5 * h, nur_b, nuc_b, start_r, start_c, opening_end)
+    if not ok:
+        return False
+    power_c = qrc_c * (pr_c - pc_c) + qce_c * (pc_c - pe_c) + friction_a * v_end
+    nur = 2.0 * nur_c - nur_a
+    nuc = 2.0 * nuc_c - nuc_a
+    if nur <= 0.0 or nuc <= 0.0 or P[P_NUTOT] - nur - nuc <= 0.0:
+        return False
+    pr, dpr, void_r = oil_pressure(nur, vr_end, P)
+    pc, dpc, void_c = oil_pressure(nuc, vc_end, P)
+    pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
+    force, friction = rod_force(pr, pc, v_end, P)
+    power = 2.0 * power_c - power_a
+    for i in range(6):
+        S[S_DSTAGE_OLD + i] = S[S_DSTAGE + i]
+    S[S_DSTAGE] = pr_a - pr_n
+    S[S_DSTAGE + 1] = pc_a - pc_n
+    S[S_DSTAGE + 2] = pr_b - pr_n
+    S[S_DSTAGE + 3] = pc_b - pc_n
+    S[S_DSTAGE + 4] = pr_c - pr_b
+    S[S_DSTAGE + 5] = pc_c - pc_b
     S[S_NUR] = nur
     S[S_NUC] = nuc
-    S[S_EDISS] += h * power
+    S[S_EDISS] += h * (power_b + power_c) - h * power_a
     _store_readouts(S, pr, pc, pe, vg, force, friction, power)
     S[O_VOIDR] = void_r
     S[O_VOIDC] = void_c
-    S[O_NEWTON] += evaluations
+    S[O_NEWTON] += ev_a + ev_b + ev_c
     return True
 
 
@@ -510,37 +554,44 @@ def _implicit_substep(S, P, T, x, v, h, opening):
 def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
     """Advance the dynamic damper over a host step ending at (x1, v1); return the force.
 
-    The stroke between the previous sample (stored in ``S``) and the new one is the cubic
-    Hermite curve through both positions and velocities. The step is cut into
-    ``ceil(dt / max_substep)`` equal implicit-Euler substeps; if Newton's method fails in any
-    of them the whole step is redone with twice as many (up to 2^8 times). The semi-active
-    opening follows the command with the exact solution of its first-order lag.
+    Between the previous sample (stored in ``S``) and the new one the stroke follows the
+    quadratic through ``x0``, ``x1`` with the end velocity ``v1``:
+    ``x(s) = x0 + (2 D - v1 dt) s + (v1 dt - D) s^2``, ``D = x1 - x0``. A semi-implicit
+    Euler host such as MuJoCo moves with the constant velocity ``v1 = D / dt`` over its step,
+    and the quadratic is then that straight line, exact; for samples of a smooth motion it
+    is second-order accurate. (A cubic through (x, v) at both ends would overshoot when the
+    velocity reverses within a step: +66 % force for a Euler host reversing at 1 m/s.) The
+    step is cut into ``ceil(dt / max_substep)`` equal substeps of extrapolated implicit
+    Euler (:func:`_extrapolated_euler_substep`); if
+    Newton's method fails in any of them the whole step is redone from a backup of the state
+    with twice as many (up to 2^8 times). The semi-active opening follows the command with
+    the exact solution of its first-order lag.
 
     Returns NaN when the position is outside the admissible range or no substep count
     succeeds; the Python wrapper turns that into an error that names the input.
     """
     if not (P[P_XLO] <= x1 <= P[P_XHI]) or not math.isfinite(v1):
         return math.nan
+    for i in range(S_CORE):
+        S[S_BACKUP + i] = S[i]
     x0 = S[S_X]
-    v0 = S[S_V]
-    saved_nur = S[S_NUR]
-    saved_nuc = S[S_NUC]
-    saved_dnur = S[S_DNUR]
-    saved_dnuc = S[S_DNUC]
-    saved_u = S[S_U]
-    saved_e = S[S_EDISS]
-    saved_hist = S[S_NUR_PREV], S[S_NUC_PREV], S[S_H_PREV], S[S_DPR], S[S_DPC]
-    saved_p = S[O_PR], S[O_PC], S[O_VOIDR], S[O_VOIDC]
+    lin = 2.0 * (x1 - x0) - v1 * dt
+    quad = v1 * dt - (x1 - x0)
     n = max(1, int(math.ceil(dt / max_substep - 1e-9)))
     for _attempt in range(9):
         h = dt / n
         decay = math.exp(-h / P[P_SA_TAU])
+        decay_mid = math.exp(-0.5 * h / P[P_SA_TAU])
         ok = True
         S[O_NEWTON] = 0.0
-        for k in range(1, n + 1):
-            x, v = _hermite(x0, v0, x1, v1, dt, k / n)
+        for k in range(n):
+            s_mid = (k + 0.5) / n
+            s_end = (k + 1.0) / n
+            u_mid = command + (S[S_U] - command) * decay_mid
             S[S_U] = command + (S[S_U] - command) * decay
-            if not _implicit_substep(S, P, T, x, v, h, S[S_U]):
+            if not _extrapolated_euler_substep(S, P, T, x0 + (lin + quad * s_mid) * s_mid, (lin + 2.0 * quad * s_mid) / dt,
+                                  x0 + (lin + quad * s_end) * s_end, (lin + 2.0 * quad * s_end) / dt,
+                                  h, u_mid, S[S_U]):
                 ok = False
                 break
         if ok:
@@ -548,17 +599,9 @@ def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
             S[S_V] = v1
             S[O_SUBSTEPS] = n
             return S[O_FORCE]
-        S[S_NUR] = saved_nur
-        S[S_NUC] = saved_nuc
-        S[S_DNUR] = 0.0
-        S[S_DNUC] = 0.0
-        S[S_U] = saved_u
-        S[S_EDISS] = saved_e
-        S[S_NUR_PREV], S[S_NUC_PREV], S[S_H_PREV], S[S_DPR], S[S_DPC] = saved_hist
-        S[O_PR], S[O_PC], S[O_VOIDR], S[O_VOIDC] = saved_p
+        for i in range(S_CORE):
+            S[i] = S[S_BACKUP + i]
         n *= 2
-    S[S_DNUR] = saved_dnur
-    S[S_DNUC] = saved_dnuc
     return math.nan
 
 
@@ -605,25 +648,37 @@ def _solve_balance(which, target, p_vap, opening, T, P, S, lower, slot):
     Newton's method from the last solution (``S[S_QS_GUESS + slot]``), keeping the tightest
     bracket seen; a step that leaves it is replaced by bisection, or by a growing step while
     one side is still open. Returns ``lower`` if the balance is already negative there (the
-    flow cannot be reached from above ``lower``).
+    flow cannot be reached from above ``lower``), NaN if no drop up to 10 GPa passes it.
     """
     lo = lower
     hi = math.inf
     p = max(S[S_QS_GUESS + slot], lower)
     width = 1e4
     scale = abs(target) + 1e-12
+    converged = False
+    r_prev = math.inf
     for _ in range(300):
         r, dr = _balance(which, p, target, p_vap, opening, T, P, S)
         if r > 0.0:
             lo = p
         else:
             if p == lower:
+                converged = True
                 break
             hi = p
-        if abs(r) <= 1e-11 * scale or hi - lo <= 1e-9 * (abs(p) + 1.0):
+        # converged: flow matched, bracket closed, or the next Newton update negligible
+        if abs(r) <= 1e-11 * scale or hi - lo <= 1e-9 * (abs(p) + 1.0) or (
+                dr < 0.0 and abs(r / dr) <= 1e-9 * (abs(p) + 1.0)):
+            converged = True
+            break
+        if abs(p) > 1e10:  # 10 GPa: the network cannot pass this flow at all
             break
         p_new = p - r / dr if dr < 0.0 else math.nan
-        if not (lo < p_new < hi):
+        # on sqrt-like flow laws Newton can cycle across the root (p -> -p): bisect when the
+        # residual did not at least halve and both sides of the bracket are known
+        stalled = abs(r) > 0.5 * r_prev and lo > -math.inf and hi < math.inf
+        r_prev = abs(r)
+        if stalled or not (lo < p_new < hi):
             if hi == math.inf:
                 p_new = p + width
                 width *= 4.0
@@ -633,6 +688,8 @@ def _solve_balance(which, target, p_vap, opening, T, P, S, lower, slot):
             else:
                 p_new = 0.5 * (lo + hi)
         p = p_new
+    if not converged:
+        return math.nan
     S[S_QS_GUESS + slot] = p
     return p
 
@@ -657,12 +714,18 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
     S[O_PE] = pe
     p_vap = P[P_PVAP]
     pc = pe + _solve_balance(1, -P[P_AROD] * v1, p_vap, u, T, P, S, -math.inf, 0)
+    if not math.isfinite(pc):
+        return math.nan
     pc = max(pc, p_vap)
     pr = pc + _solve_balance(0, P[P_AR] * v1, p_vap, u, T, P, S, -math.inf, 1)
+    if not math.isfinite(pr):
+        return math.nan
     if pr < p_vap:
         pr = p_vap
         # C's outflow A_p |v| splits into the piston (to the cavitating R) and the base
         pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap, 2)
+        if not math.isfinite(pc):
+            return math.nan
     qrc, grc, qce, gce, vrc, vce = network_flows(pr, pc, pe, u, P, T, S)
     force, friction = rod_force(pr, pc, v1, P)
     power = vrc * (pr - pc) + vce * (pc - pe) + friction * v1
@@ -689,7 +752,7 @@ def _views(buf):
 @njit(cache=True)
 def dynamic_step_buffer(buf, x1, v1, dt, command):
     """:func:`dynamic_step` on a packed buffer; NaN also for dt <= 0 or command outside [0, 1]."""
-    if not (dt > 0.0 and 0.0 <= command <= 1.0):
+    if not (0.0 < dt < math.inf and 0.0 <= command <= 1.0):
         return math.nan
     S, P, T = _views(buf)
     return dynamic_step(S, P, T, x1, v1, dt, command, P[P_MAX_SUBSTEP])
@@ -698,7 +761,7 @@ def dynamic_step_buffer(buf, x1, v1, dt, command):
 @njit(cache=True)
 def quasi_static_step_buffer(buf, x1, v1, dt, command):
     """:func:`quasi_static_step` on a packed buffer; NaN also for bad dt or command."""
-    if not (dt > 0.0 and 0.0 <= command <= 1.0):
+    if not (0.0 < dt < math.inf and 0.0 <= command <= 1.0):
         return math.nan
     S, P, T = _views(buf)
     return quasi_static_step(S, P, T, x1, v1, dt, command)

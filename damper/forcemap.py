@@ -40,16 +40,16 @@ class ForceMap:
     def command_for_force(self, velocity: float, desired_force: float) -> float:
         """Command that gives ``desired_force`` at ``velocity``, clipped to what is reachable.
 
-        The bypass can only lower the magnitude of the force at a given velocity, so the
-        result is 0 when more than the passive force is asked for and 1 when less than the
-        softest force is asked for (a semi-active damper cannot push).
+        At a given velocity the force is monotone in the command (opening the bypass moves it
+        toward the gas-and-friction force), so the signed column is inverted directly; a
+        force beyond the passive one gives 0, one beyond the softest gives 1 (a semi-active
+        damper cannot add energy).
         """
         v = np.clip(velocity, self.velocities[0], self.velocities[-1])
         column = np.array([np.interp(v, self.velocities, self.forces[:, j]) for j in range(self.commands.size)])
-        # |F| decreases with the command: interpolate on the reversed, increasing magnitude
-        magnitude = np.abs(column[::-1])
-        target = abs(desired_force) if np.sign(desired_force) == np.sign(column[0]) else 0.0
-        return float(np.clip(np.interp(target, magnitude, self.commands[::-1]), 0.0, 1.0))
+        if column[0] >= column[-1]:  # force falls with the command (rebound side)
+            return float(np.interp(desired_force, column[::-1], self.commands[::-1]))
+        return float(np.interp(desired_force, column, self.commands))
 
 
 def tabulate_force_map(

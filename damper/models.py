@@ -44,11 +44,13 @@ import copy as _copy
 import math
 
 import numpy as np
+from numba.core.errors import TypingError
 from scipy.optimize import brentq
 
 from . import _kernels as k
 from .elements import disc_valve_flow, orifice_flow, orifice_transition_pressure, plate_compliance
-from .parameters import ATMOSPHERIC_PRESSURE, CircularHoles, DamperParameters, RectangularHoles, preset
+from .parameters import (ATMOSPHERIC_PRESSURE, OVERTRAVEL, CircularHoles, DamperParameters, ParameterError, RectangularHoles, preset,
+                         validate)
 
 __all__ = [
     "DEFAULT_MAX_SUBSTEP",
@@ -61,17 +63,14 @@ __all__ = [
     "pack_parameters",
 ]
 
-DEFAULT_MAX_SUBSTEP = 5e-4
-"""Default longest BDF2 substep of the dynamic model [s] (2 substeps per 1 ms host step;
-whole loops within 0.6 % of peak force of a 10 us reference up to 30 Hz, see
-``tests/test_models.py::test_default_substep_loop_shape_converged``)."""
+DEFAULT_MAX_SUBSTEP = 1e-3
+"""Default longest substep of the dynamic model [s] (one extrapolated implicit-Euler substep
+per 1 ms host step; whole loops within 1 % of peak force of a 10 us reference up to 30 Hz,
+0.4 % at 0.5 ms; see ``tests/test_models.py::test_default_substep_loop_shape_converged``)."""
 
 PASSAGES = ("rebound", "bypass", "compression", "intake")
 """Names of the four passages, in kernel order."""
 
-_POSITION_MARGIN = 0.9
-"""The model accepts positions up to 90 % of each chamber's length (bump stops end the
-travel at stroke/2 in a car; this margin only keeps the chamber volumes positive)."""
 
 
 def _holes(h: CircularHoles | RectangularHoles, oil) -> tuple[float, float]:
@@ -147,8 +146,37 @@ def _valve_kinks(P: np.ndarray, o: int) -> list[float]:
     return out
 
 
+TABLE_TOLERANCE = 5e-7
+"""Relative interpolation error the passage tables are refined to (checked at every
+interval's midpoint against the exact solve)."""
+
+
+def _passage_rows(grid: np.ndarray, kinks: set, P: np.ndarray, o: int) -> np.ndarray:
+    """Exact (dp, Q, slope from the left, slope from the right) at the grid nodes."""
+    rows = np.empty((4, grid.size))
+    for j, dp in enumerate(grid):
+        q, g, _ = k.passage_flow_direct(dp, P, o)
+        rows[:, j] = dp, q, g, g
+        if dp in kinks:
+            eps = 1e-10 * abs(dp)
+            rows[2, j] = k.passage_flow_direct(dp - eps, P, o)[1]
+            rows[3, j] = k.passage_flow_direct(dp + eps, P, o)[1]
+    return rows
+
+
+def _hermite_midpoints(rows: np.ndarray) -> np.ndarray:
+    """Cubic Hermite value at the middle of every interval (the kernel's interpolant)."""
+    width = np.diff(rows[0])
+    return 0.5 * (rows[1, :-1] + rows[1, 1:]) + 0.125 * width * (rows[3, :-1] - rows[2, 1:])
+
+
 def build_passage_tables(P: np.ndarray) -> np.ndarray:
     """Tabulate the four passage characteristics for :func:`damper._kernels.passage_flow`.
+
+    The grid is geometric in ``|dp|`` with nodes on the valve kinks and a refinement just
+    above them; then every interval whose midpoint interpolation differs from the exact
+    solve by more than :data:`TABLE_TOLERANCE` (relative) is split, until none does (at most
+    8 passes), so the accuracy holds for any parameter set, not only the preset.
 
     Returns
     -------
@@ -158,7 +186,7 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
     lo, hi = TABLE_DECADES
     magnitudes = np.logspace(lo, hi, (hi - lo) * TABLE_PER_DECADE + 1)
     base = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
-    grids = []
+    tables = []
     for i in range(4):
         o = k.PASSAGE0 + i * k.PASSAGE_SIZE
         kinks = [x for x in _valve_kinks(P, o) if magnitudes[0] < x < magnitudes[-1]]
@@ -172,24 +200,29 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
             near = np.abs(grid - x) < 1e-9 * abs(x)
             near[np.argmin(np.abs(grid - x))] = False
             keep &= ~near
-        grids.append((grid[keep], set(kinks)))
-    n = max(g.size for g, _ in grids)
+        grid = grid[keep]
+        kink_set = set(kinks)
+        rows = _passage_rows(grid, kink_set, P, o)
+        for _ in range(8):
+            mids = 0.5 * (rows[0, :-1] + rows[0, 1:])
+            exact = np.array([k.passage_flow_direct(dp, P, o)[0] for dp in mids])
+            bad = np.abs(_hermite_midpoints(rows) - exact) > TABLE_TOLERANCE * np.abs(exact) + 1e-18
+            if not bad.any():
+                break
+            rows = np.concatenate([rows, _passage_rows(mids[bad], kink_set, P, o)], axis=1)
+            rows = rows[:, np.argsort(rows[0], kind="stable")]
+        tables.append(rows)
+    n = max(t.shape[1] for t in tables)
     T = np.empty((4, 4, n))
-    for i, (grid, kinks) in enumerate(grids):
-        while grid.size < n:  # pad with the geometric midpoint of the widest positive interval
-            pos = grid[grid > 0]
-            j = int(np.argmax(pos[1:] / pos[:-1]))
-            grid = np.sort(np.append(grid, math.sqrt(pos[j] * pos[j + 1])))
+    for i, rows in enumerate(tables):
         o = k.PASSAGE0 + i * k.PASSAGE_SIZE
-        for j, dp in enumerate(grid):
-            q, g, _ = k.passage_flow_direct(dp, P, o)
-            T[i, 0, j], T[i, 1, j] = dp, q
-            if dp in kinks:
-                eps = 1e-10 * abs(dp)
-                T[i, 2, j] = k.passage_flow_direct(dp - eps, P, o)[1]
-                T[i, 3, j] = k.passage_flow_direct(dp + eps, P, o)[1]
-            else:
-                T[i, 2, j] = T[i, 3, j] = g
+        while rows.shape[1] < n:  # pad with the midpoint of the widest positive interval
+            pos = rows[0] > 0
+            x = rows[0, pos]
+            j = int(np.argmax(x[1:] / x[:-1]))
+            rows = np.concatenate([rows, _passage_rows(np.array([math.sqrt(x[j] * x[j + 1])]), set(), P, o)], axis=1)
+            rows = rows[:, np.argsort(rows[0], kind="stable")]
+        T[i] = rows
     return T
 
 
@@ -228,9 +261,9 @@ def pack_parameters(params: DamperParameters) -> np.ndarray:
     # the oil fill: every chamber at the charge pressure at mid-stroke
     s0 = k.specific_volume(gas.charge_pressure, P)
     P[k.P_NUTOT] = (geo["rebound_volume"] + geo["compression_volume"]) / s0 + geo["reserve_volume"] - gas.volume
-    g = params.geometry
-    P[k.P_XLO] = -_POSITION_MARGIN * g.compression_chamber_length
-    P[k.P_XHI] = _POSITION_MARGIN * g.rebound_chamber_length
+    half_travel = 0.5 * params.geometry.stroke * (1.0 + OVERTRAVEL)
+    P[k.P_XLO] = -half_travel
+    P[k.P_XHI] = half_travel
     blocks = [
         _passage_block(pv.circular_holes, pv.rebound_disc_orifices, pv.rebound_valve, oil),
         _passage_block(pv.rectangular_holes, pv.bypass_disc_orifices, pv.bypass_valve, oil),
@@ -275,9 +308,31 @@ class Damper:
         raise NotImplementedError
 
 
+def _as_real(model: "Damper", method: str, name: str, value) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{type(model).__name__}.{method}: {name} must be a real number, got {value!r}") from None
+
+
+def _check_reset_inputs(model: "Damper", position, velocity, command) -> tuple[float, float, float]:
+    """Validate the arguments of ``reset``; returns them as floats."""
+    position, velocity, command = (_as_real(model, "reset", n, v) for n, v in
+                                   (("position", position), ("velocity", velocity), ("command", command)))
+    lo, hi = getattr(model, "position_limits", (-math.inf, math.inf))
+    if not (math.isfinite(position) and lo <= position <= hi):
+        raise ValueError(f"{type(model).__name__}.reset: position = {position!r} m is outside [{lo:.4g}, {hi:.4g}] m")
+    if not math.isfinite(velocity):
+        raise ValueError(f"{type(model).__name__}.reset: velocity = {velocity!r} m/s is not finite")
+    if not 0.0 <= command <= 1.0:
+        raise ValueError(f"{type(model).__name__}.reset: command = {command!r} must be in [0, 1]")
+    return position, velocity, command
+
+
 def _check_step_inputs(model: "Damper", position: float, velocity: float, dt: float, command: float) -> None:
     """Raise a clear error for the input that made a step fail (off the hot path)."""
     for name, value in (("position", position), ("velocity", velocity), ("dt", dt), ("command", command)):
+        value = _as_real(model, "step", name, value)
         if not math.isfinite(value):
             raise ValueError(f"{type(model).__name__}.step: {name} = {value!r} is not finite")
     if dt <= 0.0:
@@ -298,7 +353,10 @@ class _Hydraulic(Damper):
     fidelity = ""
 
     def __init__(self, params: DamperParameters | None = None, max_substep: float = DEFAULT_MAX_SUBSTEP) -> None:
-        self.params = preset() if params is None else params
+        if params is not None and not isinstance(params, DamperParameters):
+            raise TypeError(f"params must be a DamperParameters (see damper.load_parameters), got {type(params).__name__}")
+        # parameter sets built in code (dataclasses.replace) get the same checks as files
+        self.params = preset() if params is None else validate(params)
         P = pack_parameters(self.params)
         T = build_passage_tables(P)
         P[k.P_TABLE_N] = T.shape[2]
@@ -339,16 +397,24 @@ class _Hydraulic(Damper):
             s = k.specific_volume(p, P)
             reserve_oil = P[k.P_NUTOT] - (vr + vc) / s
             vg = P[k.P_VE] - reserve_oil
+            if vg <= 0.0:
+                return -math.inf  # the oil would fill the reserve: the pressure is lower
             return P[k.P_PG0] * (P[k.P_VG0] / vg) ** P[k.P_NPOLY] - p
 
-        return brentq(fill_error, 0.2 * P[k.P_PG0], 5.0 * P[k.P_PG0], xtol=1e-6)
+        lo, hi = 1.0001 * P[k.P_PVAP], 2.0 * P[k.P_PG0]
+        for _ in range(60):  # the fill error falls from + to -: widen the bracket upward
+            if not fill_error(hi) > 0.0:
+                break
+            hi *= 2.0
+        if not (fill_error(lo) > 0.0 > fill_error(hi) or fill_error(hi) == 0.0):
+            raise ParameterError(
+                f"parameters '{self.params.name}': no static pressure at position {position!r} m between "
+                f"{lo:.4g} and {hi:.4g} Pa (check gas.volume, gas.charge_pressure and oil.air_fraction)"
+            )
+        return brentq(fill_error, lo, hi, xtol=1e-6)
 
     def reset(self, position: float = 0.0, velocity: float = 0.0, command: float = 0.0) -> None:
-        lo, hi = self.position_limits
-        if not (math.isfinite(position) and lo <= position <= hi):
-            raise ValueError(f"reset: position = {position!r} m is outside [{lo:.4g}, {hi:.4g}] m")
-        if not 0.0 <= command <= 1.0:
-            raise ValueError(f"reset: command = {command!r} must be in [0, 1]")
+        position, velocity, command = _check_reset_inputs(self, position, velocity, command)
         P, S = self._P, self._S
         S[:] = 0.0
         p = self.static_pressure(position)
@@ -393,7 +459,8 @@ class _Hydraulic(Damper):
 
     @property
     def flows(self) -> dict[str, float]:
-        """Volume flows [m^3/s], each positive in its passage's forward direction.
+        """Volume flows [m^3/s] at the current pressures, each positive in its passage's
+        forward direction (solved exactly from the pressures, off the hot path).
 
         ``rebound`` R->C, ``bypass`` C->R, ``compression`` C->E, ``intake`` E->C (each the
         whole passage), ``*_valve`` and ``*_orifices`` its valve and disc-orifice parts,
@@ -405,11 +472,11 @@ class _Hydraulic(Damper):
         out = {}
         for i, name in enumerate(PASSAGES):
             o = k.PASSAGE0 + i * k.PASSAGE_SIZE
-            y = k.passage_flow_direct(drops[i], P, o)[2]
-            out[name] = float(S[k.O_Q0 + i])
+            q, _, y = k.passage_flow_direct(drops[i], P, o)
+            out[name] = float(q)
             out[f"{name}_valve"] = disc_valve_flow(y, *P[o + k.DP0:o + k.CD_SQRT + 1])[0]
             out[f"{name}_orifices"] = orifice_flow(y, P[o + k.K_BLEED], P[o + k.DPT_BLEED])[0]
-        out["semi_active"] = float(S[k.O_QSA])
+        out["semi_active"] = float(k.semi_active_flow(pr - pc, S[k.S_U], P)[0])
         return out
 
     @property
@@ -435,10 +502,11 @@ class _Hydraulic(Damper):
 class DynamicDamper(_Hydraulic):
     """Hydraulic twin-tube damper with compressible oil: chamber pressures are states.
 
-    The oil contents of R and C are integrated by the variable-step BDF2 formula (L-stable
-    and second order, so a stiff hydraulic network and a host step of 0.1-2 ms are no
-    trouble) with its own substeps of at most ``max_substep``; Newton's method with a line
-    search solves each substep. Each passage, with its massless internal node, is a static
+    The oil contents of R and C are integrated by extrapolated implicit Euler (one step of
+    ``h`` and two of ``h/2`` combined by Richardson extrapolation: L-stable, second order,
+    one-step, overshoot at most 4 % of a jump; so a stiff hydraulic network, a host step of
+    0.1-2 ms and kinks in the stroke from bump stops are no trouble) with its own substeps of
+    at most ``max_substep``; Newton's method with a line search solves each implicit stage. Each passage, with its massless internal node, is a static
     element of its pressure drop; its characteristic is solved exactly once per parameter set
     and tabulated for the hot path (:func:`damper._kernels.passage_flow`). The reserve holds
     the rest of the fixed oil fill, so oil is conserved by construction. Compressibility (entrained air) gives the lag and
@@ -449,7 +517,7 @@ class DynamicDamper(_Hydraulic):
     params : DamperParameters, optional
         Defaults to the ``passenger_car`` preset.
     max_substep : float, optional
-        Longest BDF2 substep [s] (default 0.5 ms).
+        Longest substep [s] (default 1 ms; 0.5 ms halves the loop-shape error).
     """
 
     fidelity = "dynamic"
@@ -462,7 +530,11 @@ class DynamicDamper(_Hydraulic):
         self._step = k.dynamic_step_buffer
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
-        force = self._step(self._buf, position, velocity, dt, command)
+        try:
+            force = self._step(self._buf, position, velocity, dt, command)
+        except TypingError:
+            _check_step_inputs(self, position, velocity, dt, command)
+            raise
         if force != force:
             _check_step_inputs(self, position, velocity, dt, command)
             raise RuntimeError(
@@ -488,7 +560,11 @@ class QuasiStaticDamper(_Hydraulic):
         self._step = k.quasi_static_step_buffer
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
-        force = self._step(self._buf, position, velocity, dt, command)
+        try:
+            force = self._step(self._buf, position, velocity, dt, command)
+        except TypingError:
+            _check_step_inputs(self, position, velocity, dt, command)
+            raise
         if force != force:
             _check_step_inputs(self, position, velocity, dt, command)
             raise RuntimeError(f"QuasiStaticDamper.step: no solution at position {position!r} m, "
@@ -536,7 +612,8 @@ class LinearDamper(Damper):
         self.reset()
 
     def reset(self, position: float = 0.0, velocity: float = 0.0, command: float = 0.0) -> None:
-        self._opening = float(command)
+        position, velocity, command = _check_reset_inputs(self, position, velocity, command)
+        self._opening = command
         self._energy = 0.0
         self._velocity = float(velocity)
         self._force = self._law(velocity)
@@ -546,7 +623,8 @@ class LinearDamper(Damper):
         return c * (1.0 - self._opening * (1.0 - self.soft_ratio)) * velocity
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
-        if not (dt > 0.0 and 0.0 <= command <= 1.0 and math.isfinite(velocity) and math.isfinite(position)):
+        if not (0.0 < dt < math.inf and 0.0 <= command <= 1.0 and math.isfinite(velocity)
+                and math.isfinite(position)):
             _check_step_inputs(self, position, velocity, dt, command)
         if dt != self._last_dt:
             self._last_dt = dt
@@ -579,7 +657,9 @@ class LinearDamper(Damper):
 
     @property
     def readout(self) -> dict[str, float]:
-        return {"force": self._force, "dissipated_energy": self._energy, "opening": self._opening}
+        """Force, friction (none), power, dissipated energy and the lagged command opening."""
+        return {"force": self._force, "friction": 0.0, "power": self._force * self._velocity,
+                "dissipated_energy": self._energy, "opening": self._opening}
 
 
 FIDELITIES = ("dynamic", "quasi-static", "linear")
@@ -600,5 +680,8 @@ def make_damper(fidelity: str = "dynamic", params: DamperParameters | None = Non
     if fidelity == "quasi-static":
         return QuasiStaticDamper(params, **options)
     if fidelity == "linear":
+        if params is not None:
+            raise ValueError("make_damper: the linear damper takes coefficients, not hydraulic parameters "
+                             "(pass rebound_coefficient=..., compression_coefficient=...)")
         return LinearDamper(**options)
     raise ValueError(f"unknown damper fidelity '{fidelity}' (valid: {', '.join(FIDELITIES)})")

@@ -22,6 +22,14 @@ from typing import Any
 ATMOSPHERIC_PRESSURE = 101_325.0
 """Ambient pressure acting on the outer end of the rod [Pa] (ISO 2533 sea level)."""
 
+OVERTRAVEL = 0.05
+"""The models accept positions up to (1 + OVERTRAVEL) stroke/2 from mid-stroke, so that a
+host whose bump stops let the travel be exceeded a little does not fail; the geometry is
+validated over that range."""
+
+MAX_COUNT = 1000
+"""Upper bound of hole and shim counts (a larger one is a typing error, not a damper)."""
+
 __all__ = [
     "ATMOSPHERIC_PRESSURE",
     "BaseValve",
@@ -33,7 +41,9 @@ __all__ = [
     "Gas",
     "Geometry",
     "Oil",
+    "OVERTRAVEL",
     "ParameterError",
+    "PassageHoles",
     "PistonValve",
     "RectangularHoles",
     "SemiActiveValve",
@@ -61,8 +71,9 @@ _RULES = {
     "fraction": (lambda v: 0.0 <= v < 1.0, "must be in [0, 1)"),
     "coefficient": (lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
     "poisson": (lambda v: 0.0 <= v < 0.5, "must be in [0, 0.5)"),
-    "count": (lambda v: v >= 0, "must be an integer >= 0"),
-    "count1": (lambda v: v >= 1, "must be an integer >= 1"),
+    "count": (lambda v: 0 <= v <= MAX_COUNT, f"must be an integer in [0, {MAX_COUNT}]"),
+    "count1": (lambda v: 1 <= v <= MAX_COUNT, f"must be an integer in [1, {MAX_COUNT}]"),
+    "air": (lambda v: 0.0 <= v <= 0.05, "must be in [0, 0.05] (more entrained air is foam, not oil)"),
     "exponent": (lambda v: 1.0 <= v <= 1.67, "must be in [1, 1.67] (isothermal to monatomic adiabatic)"),
 }
 
@@ -88,7 +99,7 @@ class Oil:
     density: float = _q("kg/m^3", "positive", "oil density")
     kinematic_viscosity: float = _q("m^2/s", "positive", "kinematic viscosity at working temperature")
     bulk_modulus: float = _q("Pa", "positive", "bulk modulus of the air-free oil")
-    air_fraction: float = _q("1", "fraction", "entrained air volume fraction at atmospheric pressure")
+    air_fraction: float = _q("1", "air", "entrained air volume fraction at atmospheric pressure")
     vapour_pressure: float = _q("Pa", "positive", "vapour / gas-release pressure: cavitation floor")
     critical_reynolds: float = _q("1", "positive", "laminar-turbulent transition of orifice flow")
 
@@ -112,10 +123,19 @@ class CircularHoles:
 
 
 @dataclass(frozen=True)
-class RectangularHoles:
-    """A set of equal rectangular holes (slots) in parallel, law (1)."""
+class PassageHoles:
+    """Circular holes through a valve body that form a passage (at least one), law (1)."""
 
-    count: int = _q("1", "count", "number of holes (0: none)")
+    count: int = _q("1", "count1", "number of holes")
+    diameter: float = _q("m", "positive", "hole diameter")
+    discharge_coefficient: float = _q("1", "coefficient", "C_d of law (1)")
+
+
+@dataclass(frozen=True)
+class RectangularHoles:
+    """A set of equal rectangular holes (slots) in parallel forming a passage, law (1)."""
+
+    count: int = _q("1", "count1", "number of holes")
     width: float = _q("m", "positive", "slot width")
     height: float = _q("m", "positive", "slot height")
     discharge_coefficient: float = _q("1", "coefficient", "C_d of law (1)")
@@ -162,7 +182,7 @@ class PistonValve:
     rebound_disc_orifices: CircularHoles
     bypass_valve: DiscValve
     bypass_disc_orifices: CircularHoles
-    circular_holes: CircularHoles
+    circular_holes: PassageHoles
     rectangular_holes: RectangularHoles
 
 
@@ -178,7 +198,7 @@ class BaseValve:
     compression_disc_orifices: CircularHoles
     check_valve: DiscValve
     check_disc_orifices: CircularHoles
-    circular_holes: CircularHoles
+    circular_holes: PassageHoles
     rectangular_holes: RectangularHoles
 
 
@@ -264,8 +284,8 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
             kwargs[f.name] = _build(sub, value, where, problems)
             continue
         if f.name == "name":
-            if not isinstance(value, str):
-                problems.append(f"{where} = {value!r}: must be a string")
+            if not isinstance(value, str) or not value.isprintable():
+                problems.append(f"{where} = {value!r}: must be a one-line string")
             kwargs[f.name] = str(value)
             continue
         rule = f.metadata["rule"]
@@ -303,6 +323,7 @@ _NESTED = {
         Oil,
         Gas,
         CircularHoles,
+        PassageHoles,
         RectangularHoles,
         DiscValve,
         DeflectingDiscValve,
@@ -330,26 +351,37 @@ def _geometry_problems(p: DamperParameters) -> list[str]:
             f"geometry.reserve_tube_inner_diameter = {g.reserve_tube_inner_diameter!r}: "
             f"must be > geometry.pressure_tube_outer_diameter = {g.pressure_tube_outer_diameter!r} [m]"
         )
-    half = 0.5 * g.stroke
+    half = 0.5 * g.stroke * (1.0 + OVERTRAVEL)
     for key in ("rebound_chamber_length", "compression_chamber_length"):
         length = getattr(g, key)
         if length <= half:
-            out.append(f"geometry.{key} = {length!r}: must be > stroke/2 = {half!r} [m] (chamber would vanish)")
+            out.append(f"geometry.{key} = {length!r}: must be > (1 + {OVERTRAVEL}) stroke/2 = {half:.6g} [m] "
+                       "(the chamber would vanish at the end of the travel)")
     if out:
         return out
     reserve = 0.25 * math.pi * (g.reserve_tube_inner_diameter**2 - g.pressure_tube_outer_diameter**2) * g.reserve_length
     rod_volume = 0.25 * math.pi * g.rod_diameter**2 * half
+    # the gas must keep at least half its volume, and the reserve oil must cover the rod
+    # volume twice, at either end of the travel
     if gas.volume >= reserve:
         out.append(f"gas.volume = {gas.volume!r}: must be < reserve chamber volume {reserve:.6g} [m^3]")
-    elif gas.volume <= rod_volume:
+    elif gas.volume <= 2.0 * rod_volume:
+        out.append(f"gas.volume = {gas.volume!r}: must exceed twice the rod volume of half the travel, "
+                   f"{2.0 * rod_volume:.6g} [m^3]")
+    elif reserve - gas.volume <= 2.0 * rod_volume:
         out.append(
-            f"gas.volume = {gas.volume!r}: must exceed the rod volume of half a stroke {rod_volume:.6g} [m^3]"
+            f"gas.volume = {gas.volume!r}: leaves {reserve - gas.volume:.6g} m^3 of reserve oil, less than twice the "
+            f"rod volume of half the travel {2.0 * rod_volume:.6g} m^3 (the base valve would draw gas)"
         )
-    elif reserve - gas.volume <= rod_volume:
-        out.append(
-            f"gas.volume = {gas.volume!r}: leaves {reserve - gas.volume:.6g} m^3 of reserve oil, less than the "
-            f"rod volume of half a stroke {rod_volume:.6g} m^3 (the base valve would draw gas)"
-        )
+    a_piston = 0.25 * math.pi * g.bore**2
+    for assembly in ("piston", "base"):
+        holes = getattr(p, assembly)
+        for key in ("circular_holes", "rectangular_holes"):
+            h = getattr(holes, key)
+            area = h.count * (h.width * h.height if key == "rectangular_holes" else 0.25 * math.pi * h.diameter**2)
+            if area >= 0.5 * a_piston:
+                out.append(f"{assembly}.{key}: {h.count} holes of {area / h.count:.3g} m^2 make {area:.3g} m^2, "
+                           f"more than half the piston area {a_piston:.3g} m^2")
     if gas.charge_pressure <= oil.vapour_pressure:
         out.append(
             f"gas.charge_pressure = {gas.charge_pressure!r}: must be > oil.vapour_pressure = {oil.vapour_pressure!r} [Pa]"
@@ -358,6 +390,11 @@ def _geometry_problems(p: DamperParameters) -> list[str]:
     if cv.inner_radius >= cv.outer_radius:
         out.append(
             f"base.compression_valve.inner_radius = {cv.inner_radius!r}: must be < outer_radius = {cv.outer_radius!r} [m]"
+        )
+    if cv.max_deflection > 0.5 * cv.thickness:
+        out.append(
+            f"base.compression_valve.max_deflection = {cv.max_deflection!r}: must be <= thickness/2 = "
+            f"{0.5 * cv.thickness!r} [m] (small-deflection plate theory, law (4), holds only there)"
         )
     return out
 
@@ -399,6 +436,8 @@ def load_parameters(path: str | Path) -> DamperParameters:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(f"{path}: cannot read damper parameter file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -92,7 +92,7 @@ def _dyno_parser(sub) -> None:
                    metavar="MM", help="loop-test stroke amplitudes [mm], comma separated")
     p.add_argument("--frequencies", type=_float_list("Hz"), default=list(DEFAULT_FREQUENCIES), metavar="HZ",
                    help="loop-test frequencies [Hz], comma separated")
-    p.add_argument("--stroke", type=_positive("mm"), default=25.0, metavar="MM",
+    p.add_argument("--characteristic-amplitude", type=_positive("mm"), default=25.0, metavar="MM",
                    help="stroke amplitude of the characteristic test [mm]")
     p.add_argument("--velocities", type=_float_list("m/s"), default=list(DEFAULT_VELOCITIES), metavar="M_S",
                    help="characteristic peak velocities [m/s], comma separated")
@@ -123,6 +123,12 @@ def _run_dyno(args) -> int:
     from studies.dyno import DynoWriter, run_dyno
 
     params = _load_damper(args)
+    half = 0.5e3 * params.geometry.stroke
+    for option, values in (("--amplitudes", args.amplitudes), ("--characteristic-amplitude",
+                                                                [args.characteristic_amplitude])):
+        for a in values:
+            if a > half:
+                raise ValueError(f"{option}: {a:g} mm exceeds half the stroke of damper '{params.name}', {half:g} mm")
     _check_out(args.out)
     writer = DynoWriter(args.out)
     started = time.perf_counter()
@@ -130,7 +136,7 @@ def _run_dyno(args) -> int:
     try:
         result = run_dyno(
             params, fidelity=args.fidelity, amplitudes=[1e-3 * a for a in args.amplitudes],
-            frequencies=args.frequencies, characteristic_amplitude=1e-3 * args.stroke,
+            frequencies=args.frequencies, characteristic_amplitude=1e-3 * args.characteristic_amplitude,
             velocities=[] if args.no_characteristic else args.velocities, cycles=args.cycles,
             max_dt=args.max_dt, linear_coefficients=(args.rebound_coefficient, args.compression_coefficient),
             on_loop=writer.loop, on_point=writer.point,
@@ -154,7 +160,7 @@ def _run_dyno(args) -> int:
         print(f"{1e3 * lp.amplitude:8.1f} / {lp.frequency:7.2f} {lp.peak_velocity:8.3f} {lp.max_force:8.0f} "
               f"{lp.min_force:8.0f} {lp.loop_work:8.2f}")
     if result.characteristic:
-        print(f"\ncharacteristic at +-{args.stroke:g} mm")
+        print(f"\ncharacteristic at +-{args.characteristic_amplitude:g} mm")
         print(f"{'v_peak m/s':>10} {'rebound N':>10} {'compr. N':>10} {'ratio':>6}")
         for c in result.characteristic:
             ratio = -c.rebound_force / c.compression_force if c.compression_force < 0 else float("nan")
@@ -176,16 +182,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``qcar``; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
+    """Entry point of ``qcar``; returns the exit code (0 ok, 1 the model failed, 2 bad input,
+    130 interrupted)."""
     from damper import ParameterError
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.run(args)
-    except (ParameterError, ValueError, OSError) as exc:
+    except (ParameterError, ValueError, TypeError, OSError) as exc:
         print(f"qcar {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:  # the damper model did not converge
+        print(f"qcar {args.command}: failed: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import numbers
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -121,7 +122,8 @@ class DynoResult:
         Rod force at rest at mid-stroke (the gas push-out force) [N].
     rebound_knee_velocity, compression_knee_velocity : float or None
         Stroke velocity at which the rebound / compression (base) valve starts to open
-        (quasi-static model) [m/s]; None for the linear damper.
+        (quasi-static model) [m/s]; inf if it stays shut up to 3 m/s (null in JSON); None for
+        the linear damper.
     settings : dict
         The arguments of the run.
     """
@@ -217,9 +219,22 @@ def knee_velocity(params: DamperParameters, valve: str = "rebound") -> float:
     return hi
 
 
-def _positive_list(name: str, values: Sequence[float]) -> list[float]:
-    out = [float(v) for v in values]
-    if not out:
+_MAX_SAMPLES = 2_000_000
+"""Most samples one test may take (cycles x samples per cycle): a longer one is a typo."""
+
+
+def _positive_list(name: str, values, allow_empty: bool = False) -> list[float]:
+    if values is None and allow_empty:
+        return []
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+        raise ValueError(f"{name} = {values!r}: must be a sequence of numbers")
+    out = []
+    for v in values:
+        try:
+            out.append(float(v))
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: {v!r} is not a number") from None
+    if not out and not allow_empty:
         raise ValueError(f"{name}: give at least one value")
     for v in out:
         if not (math.isfinite(v) and v > 0.0):
@@ -277,21 +292,33 @@ def run_dyno(
         frequency, velocity or time step, or fewer than 2 cycles; the message names the
         argument and the value.
     """
-    params = preset() if params is None else params
+    if params is None:
+        params = preset()
+    elif not isinstance(params, DamperParameters):
+        raise TypeError(f"params must be a DamperParameters (see damper.load_parameters), got {params!r}")
     amps = _positive_list("amplitudes", amplitudes)
     freqs = _positive_list("frequencies", frequencies)
-    vels = _positive_list("velocities", velocities) if len(velocities) else []
+    vels = _positive_list("velocities", velocities, allow_empty=True)
     half = 0.5 * params.geometry.stroke
-    for a in [*amps, characteristic_amplitude]:
-        if not (math.isfinite(a) and 0.0 < a <= half):
-            raise ValueError(f"amplitude {a!r} m must be in (0, stroke/2 = {half!r}] m")
-    if not (isinstance(cycles, int) and cycles >= 2):
+    for name, values in (("amplitudes", amps), ("characteristic_amplitude", [characteristic_amplitude])):
+        for a in values:
+            if not (isinstance(a, (int, float)) and math.isfinite(a) and 0.0 < a <= half):
+                raise ValueError(f"{name}: {a!r} m must be in (0, stroke/2 = {half!r}] m")
+    if isinstance(cycles, bool) or not isinstance(cycles, numbers.Integral) or cycles < 2:
         raise ValueError(f"cycles = {cycles!r}: must be an integer >= 2")
-    if not (math.isfinite(max_dt) and max_dt > 0.0):
-        raise ValueError(f"max_dt = {max_dt!r} s must be > 0")
+    cycles = int(cycles)
+    if not (isinstance(max_dt, (int, float)) and math.isfinite(max_dt) and 1e-6 <= max_dt <= 0.01):
+        raise ValueError(f"max_dt = {max_dt!r} s must be in [1e-6, 0.01] s")
+    coefficients = _positive_list("linear_coefficients", linear_coefficients)
+    if len(coefficients) != 2:
+        raise ValueError(f"linear_coefficients = {linear_coefficients!r}: give (rebound, compression) [N s/m]")
+    slowest = min([*freqs, *(v / (2.0 * math.pi * characteristic_amplitude) for v in vels)])
+    samples = cycles * max(_SAMPLES_PER_CYCLE, math.ceil(1.0 / (slowest * max_dt)))
+    if samples > _MAX_SAMPLES:
+        raise ValueError(f"the slowest test ({slowest:.3g} Hz) needs {samples:.3g} samples at max_dt = {max_dt} s "
+                         f"over {cycles} cycles (limit {_MAX_SAMPLES:.0e}): raise its frequency or max_dt")
     if fidelity == "linear":
-        model = make_damper("linear", rebound_coefficient=linear_coefficients[0],
-                            compression_coefficient=linear_coefficients[1])
+        model = make_damper("linear", rebound_coefficient=coefficients[0], compression_coefficient=coefficients[1])
         name = "linear"
     else:
         model = make_damper(fidelity, params)
@@ -321,7 +348,7 @@ def run_dyno(
         compression_knee_velocity=knee_velocity(params, "compression") if hydraulic else None,
         settings={"amplitudes_m": amps, "frequencies_Hz": freqs, "characteristic_amplitude_m":
                   characteristic_amplitude, "velocities_m_s": vels, "cycles": cycles, "max_dt_s": max_dt,
-                  **({"linear_coefficients_N_s_m": list(linear_coefficients)} if not hydraulic else {})},
+                  **({"linear_coefficients_N_s_m": coefficients} if not hydraulic else {})},
     )
 
 
@@ -399,9 +426,14 @@ class DynoWriter:
     """Streams a dyno run into ``out_dir``: ``loops.csv``, ``characteristic.csv`` as tests
     finish; ``summary.json`` and the PNG figures at the end (:meth:`finish`)."""
 
+    OUTPUTS = ("loops.csv", "characteristic.csv", "summary.json", "dyno.png", "force_velocity.png",
+               "force_displacement.png", "characteristic.png")
+
     def __init__(self, out_dir: Path) -> None:
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
+        for name in self.OUTPUTS:  # a previous run's files must not pass for this run's
+            (self.out_dir / name).unlink(missing_ok=True)
         self._loops = _CsvAppender(self.out_dir / "loops.csv", LOOP_COLUMNS)
         self._points = _CsvAppender(self.out_dir / "characteristic.csv", CHARACTERISTIC_COLUMNS)
         self._n = 0
@@ -428,7 +460,7 @@ class DynoWriter:
         summary["interrupted"] = interrupted
         path = self.out_dir / "summary.json"
         tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(summary, indent=2, allow_nan=False, default=_json_default), encoding="utf-8")
+        tmp.write_text(json.dumps(_finite_or_none(summary), indent=2, allow_nan=False), encoding="utf-8")
         os.replace(tmp, path)
         files.append(path)
         if result is not None:
@@ -436,10 +468,15 @@ class DynoWriter:
         return files
 
 
-def _json_default(value):
+def _finite_or_none(value):
+    """JSON has no inf or NaN: such values (a valve that never opens) become null."""
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
     if isinstance(value, float) and not math.isfinite(value):
         return None
-    raise TypeError(f"not JSON serialisable: {value!r}")
+    return value
 
 
 def _figures(result: DynoResult, out_dir: Path) -> list[Path]:

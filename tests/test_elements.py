@@ -125,23 +125,25 @@ def test_valve_flow_continuous_at_cracking():
     assert disc_valve_flow(dp0 * (1 + 1e-9), *VALVE.values())[0] < 1e-12
 
 
-def test_passage_tables_match_direct_solution(params):
+@pytest.mark.parametrize("soft", [False, True])
+def test_passage_tables_match_direct_solution(params, soft):
     """The hot path's tabulated passages against the exact series solve.
 
-    Cubic Hermite on exact values and slopes, 24 nodes per decade, kinks on nodes: the
-    relative error is about (10^(1/24) - 1)^4 / 384 = 2.7e-7 for sqrt-like pieces; above a
-    valve's cracking point the curve bends sharpest and the refined grid keeps it below
-    2e-6 (measured 1.5e-6 on the check valve), i.e. 3 mN on a 1.5 kN force.
+    The tables are refined until every interval's midpoint is within 5e-7 (relative) of the
+    exact solve; between midpoints the cubic Hermite error is of the same order, so 1e-6
+    (1.5 mN on 1.5 kN) holds everywhere, for the preset and for a very soft valve spring.
     """
+    if soft:
+        params = params.replace(**{"piston.rebound_valve.spring_rate": 1e3, "piston.rebound_valve.max_lift": 5e-3})
     d = DynamicDamper(params)
     rng = np.random.default_rng(0)
     S = np.zeros(k.S_SIZE)
     for i, name in enumerate(PASSAGES):
         o = k.PASSAGE0 + i * k.PASSAGE_SIZE
-        for dp in np.concatenate([10 ** rng.uniform(-2, 8.5, 300), -(10 ** rng.uniform(-2, 8.5, 100))]):
+        for dp in np.concatenate([10 ** rng.uniform(-2, 8.5, 400), -(10 ** rng.uniform(-2, 8.5, 100))]):
             exact = k.passage_flow_direct(dp, d._P, o)[0]
             table = k.passage_flow(dp, d._T, i, S)[0]
-            assert table == pytest.approx(exact, rel=2e-6, abs=1e-15), (name, dp)
+            assert table == pytest.approx(exact, rel=1e-6, abs=1e-15), (name, dp)
 
 
 def test_passage_node_satisfies_continuity(params):

@@ -75,13 +75,39 @@ def test_hysteresis_grows_with_frequency(params):
 
 @pytest.mark.parametrize(("amplitude", "frequency"), [(0.025, 2.0), (0.025, 6.0), (0.005, 12.0), (0.001, 30.0)])
 def test_halving_the_step_changes_peak_forces_below_half_percent(params, amplitude, frequency):
+    # both the host step and the model's own substep are halved
     peaks = []
     for dt in (1e-3, 5e-4):
-        _, _, _, force = sine_run(DynamicDamper(params), amplitude, frequency, dt=dt)
+        d = DynamicDamper(params, max_substep=dt)
+        _, _, _, force = sine_run(d, amplitude, frequency, dt=dt)
         (force,) = last_cycle([force], frequency, dt)
         peaks.append((force.max(), force.min()))
     (hi1, lo1), (hi2, lo2) = peaks
     assert abs(hi1 / hi2 - 1) < 5e-3 and abs(lo1 / lo2 - 1) < 5e-3
+
+
+def test_velocity_jump_does_not_overshoot(params):
+    """A semi-implicit Euler host (x1 = x0 + v1 dt) reversing from -1 to +1 m/s at once.
+
+    The stroke inside a step is then a straight line and the integrator is L-stable with
+    R(z) >= -0.04, so at 1 ms steps the peak may exceed a 0.1 ms reference by at most 4 % of
+    the force jump (-0.7 to +1.8 kN); a cubic stroke or a two-stage SDIRK (R >= -0.21)
+    overshot by 20-66 % of it here.
+    """
+    peaks, lows = [], []
+    for dt in (1e-4, 1e-3):
+        d = DynamicDamper(params, max_substep=dt)
+        d.reset(0.0, -1.0)
+        x, peak, low = 0.0, -math.inf, math.inf
+        for i in range(int(round(0.09 / dt))):  # -30 mm, then back to +30 mm
+            v = 1.0 if (i + 1) * dt > 0.03 else -1.0
+            x += v * dt
+            force = d.step(x, v, dt)
+            peak, low = max(peak, force), min(low, force)
+        peaks.append(peak)
+        lows.append(low)
+    jump = peaks[0] - lows[0]
+    assert abs(peaks[1] - peaks[0]) <= 0.04 * jump
 
 
 def test_oil_is_conserved_over_many_cycles(params):
@@ -156,24 +182,36 @@ def test_linear_damper_asymmetric_and_semi_active():
     assert force == pytest.approx(0.25 * 1000.0, rel=1e-12)
 
 
+def _series_orifices(dp, P, o):
+    """Reverse flow of a passage with its valve removed: holes in series with the disc
+    orifices, solved independently with a bracketing root finder."""
+    from scipy.optimize import brentq
+
+    from damper import orifice_flow
+
+    kh, dth, kb, dtb = P[o + k.K_HOLES], P[o + k.DPT_HOLES], P[o + k.K_BLEED], P[o + k.DPT_BLEED]
+    if kb == 0.0:
+        return 0.0
+    y = brentq(lambda y: orifice_flow(dp - y, kh, dth)[0] - orifice_flow(y, kb, dtb)[0], dp, 0.0, xtol=1e-12)
+    return orifice_flow(y, kb, dtb)[0]
+
+
 def test_one_way_valves_never_pass_reverse_flow(params):
     d = DynamicDamper(params)
-    omega = 2 * math.pi * 8.0
-    for i in range(1, 400):
-        t = i * 2.5e-4
-        d.step(0.02 * math.sin(omega * t), 0.02 * omega * math.cos(omega * t), 2.5e-4)
-        flows = d.flows
-        for name in ("rebound", "bypass", "compression", "intake"):
-            assert flows[f"{name}_valve"] >= 0.0
-        v = 0.02 * omega * math.cos(omega * t)
-        p = d.pressures
-        if p["rebound"] < p["compression"]:
-            assert flows["rebound_valve"] == 0.0
-        if p["compression"] < p["reserve"]:
-            assert flows["compression_valve"] == 0.0
-        if p["compression"] > p["reserve"]:
-            assert flows["intake_valve"] == 0.0
-        assert math.isfinite(v)
+    drops = {"rebound": lambda p: p["rebound"] - p["compression"], "bypass": lambda p: p["compression"] - p["rebound"],
+             "compression": lambda p: p["compression"] - p["reserve"], "intake": lambda p: p["reserve"] - p["compression"]}
+    omega, reversed_seen = 2 * math.pi * 8.0, set()
+    for i in range(1, 250):
+        t = i * 5e-4
+        d.step(0.02 * math.sin(omega * t), 0.02 * omega * math.cos(omega * t), 5e-4)
+        p, flows = d.pressures, d.flows
+        for j, name in enumerate(("rebound", "bypass", "compression", "intake")):
+            dp = drops[name](p)
+            if dp < -1e3:  # a clear reverse drop: the passage is holes + disc orifices only
+                reversed_seen.add(name)
+                expected = _series_orifices(dp, d._P, k.PASSAGE0 + j * k.PASSAGE_SIZE)
+                assert flows[name] == pytest.approx(expected, rel=1e-5, abs=1e-13), name
+    assert reversed_seen == {"rebound", "bypass", "compression", "intake"}
 
 
 def _robust_cases():
@@ -188,21 +226,32 @@ def _robust_cases():
     return out
 
 
-@pytest.mark.parametrize("fidelity", ["dynamic", "quasi-static"])
-def test_no_nan_over_the_operating_envelope(params, fidelity):
-    p_vap = params.oil.vapour_pressure
-    for amplitude, frequency in _robust_cases():
-        d = make_damper(fidelity, params)
-        dt = min(1e-3, 1 / (frequency * 200))
-        _, _, _, force = sine_run(d, amplitude, frequency, dt=dt, cycles=2)
-        assert np.all(np.isfinite(force)), (amplitude, frequency)
-        assert min(d.pressures.values()) >= p_vap * (1 - 1e-12)
-
-
 def _cavitating(params):
     # an undersized check valve: C cannot refill fast enough in rebound
     return params.replace(**{"base.check_valve.port_area": 1e-6, "base.check_valve.spring_preload": 60.0,
                              "base.check_disc_orifices.count": 0})
+
+
+@pytest.mark.parametrize("fidelity", ["dynamic", "quasi-static"])
+@pytest.mark.parametrize("cavitating", [False, True])
+def test_no_nan_over_the_operating_envelope(params, fidelity, cavitating):
+    params = _cavitating(params) if cavitating else params
+    p_vap = params.oil.vapour_pressure
+    lowest = math.inf
+    for amplitude, frequency in _robust_cases():
+        d = make_damper(fidelity, params)
+        dt = min(1e-3, 1 / (frequency * 200))
+        omega = 2 * math.pi * frequency
+        d.reset(0.0, amplitude * omega)
+        for i in range(1, int(round(2 / (frequency * dt))) + 1):
+            t = i * dt
+            force = d.step(amplitude * math.sin(omega * t), amplitude * omega * math.cos(omega * t), dt)
+            assert math.isfinite(force), (amplitude, frequency)
+            low = min(d.pressures["rebound"], d.pressures["compression"])
+            assert low >= p_vap * (1 - 1e-12)
+            lowest = min(lowest, low)
+    if cavitating:
+        assert lowest == pytest.approx(p_vap)  # the envelope did reach the vapour floor
 
 
 def test_cavitation_void_forms_and_force_stays_finite(params):
@@ -238,12 +287,13 @@ def test_copy_is_independent_and_identical(params):
     assert a.force == fa[-1]
 
 
-def test_reset_restores_the_fresh_state(params):
-    a = DynamicDamper(params)
-    fresh = a.readout
+@pytest.mark.parametrize("cls", [DynamicDamper, QuasiStaticDamper])
+def test_reset_restores_the_fresh_state(params, cls):
+    a = cls(params)
+    fresh = a._buf.copy()
     sine_run(a, 0.02, 3.0)
     a.reset()
-    assert a.readout == fresh
+    np.testing.assert_array_equal(a._buf[:k.S_CORE], fresh[:k.S_CORE])  # every state entry
 
 
 def test_semi_active_command_zero_is_passive_and_opening_softens(params):
@@ -273,9 +323,9 @@ def test_force_map_and_its_inverse(params):
     assert fmap.force(0.5, 0.0) == pytest.approx(q.step(0.0, 0.5, 1e-3), rel=1e-12)
     rebound = fmap.forces[fmap.velocities > 0.05]
     assert np.all(np.diff(rebound, axis=1) < 0)  # opening the bypass lowers the force
-    for v in (-0.6, 0.3, 0.8):
+    for v in (-0.6, -0.02, 0.005, 0.02, 0.3, 0.8):  # low speeds too, where the gas force dominates
         for u in (0.1, 0.5, 0.9):
-            assert fmap.command_for_force(v, fmap.force(v, u)) == pytest.approx(u, abs=1e-9)
+            assert fmap.command_for_force(v, fmap.force(v, u)) == pytest.approx(u, abs=1e-9), (v, u)
     assert fmap.command_for_force(0.5, 1e6) == 0.0  # stiffer than passive: hardest possible
     assert fmap.command_for_force(0.5, -300.0) == 1.0  # a push in rebound: softest possible
 
@@ -311,10 +361,10 @@ def test_unknown_fidelity_and_bad_options():
 
 @pytest.mark.parametrize(("amplitude", "frequency"), [(0.025, 6.4), (0.001, 30.0)])
 def test_default_substep_loop_shape_converged(params, amplitude, frequency):
-    # the whole last cycle at the default 0.5 ms substeps against 10 us substeps: BDF2 is
-    # second order, measured 0.45 % and 0.56 % of the peak force; 1 % leaves room for noise
-    # in the valve-opening instants
+    # the whole last cycle at the default 1 ms substeps against 10 us substeps: extrapolated
+    # implicit Euler is second order; measured 0.77 % and 0.96 % of the peak force (the
+    # valve-opening instants); 1.5 % leaves room for other parameter sets
     _, _, _, coarse = sine_run(DynamicDamper(params), amplitude, frequency)
     _, _, _, fine = sine_run(DynamicDamper(params, max_substep=1e-5), amplitude, frequency)
     coarse, fine = last_cycle([coarse, fine], frequency)
-    assert np.abs(coarse - fine).max() <= 0.01 * np.abs(fine).max()
+    assert np.abs(coarse - fine).max() <= 0.015 * np.abs(fine).max()

@@ -62,7 +62,7 @@ def _replace_in_section(text, section, key, new_line):
         ("piston.circular_holes", "count", "count = 2.5", r"count = 2\.5: must be an integer"),
         ("oil", "density", "densty = 870.0", r"unknown key 'densty'"),
         ("oil", "density", "", r"oil\.density: missing"),
-        ("geometry", "stroke", "stroke = 0.5", r"rebound_chamber_length = 0\.1: must be > stroke/2"),
+        ("geometry", "stroke", "stroke = 0.5", r"rebound_chamber_length = 0\.1: must be > \(1 \+ 0\.05\) stroke/2"),
         ("gas", "volume", "volume = 1e-3", r"gas\.volume = 0\.001: must be < reserve"),
     ],
 )
