@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import copy as _copy
 import math
+import numbers
 
 import numpy as np
 from numba.core.errors import TypingError
@@ -309,10 +310,9 @@ class Damper:
 
 
 def _as_real(model: "Damper", method: str, name: str, value) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{type(model).__name__}.{method}: {name} must be a real number, got {value!r}") from None
+    if isinstance(value, bool) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+        raise TypeError(f"{type(model).__name__}.{method}: {name} must be a real number, got {value!r}")
+    return float(value)
 
 
 def _check_reset_inputs(model: "Damper", position, velocity, command) -> tuple[float, float, float]:
@@ -523,8 +523,8 @@ class DynamicDamper(_Hydraulic):
     fidelity = "dynamic"
 
     def __init__(self, params: DamperParameters | None = None, *, max_substep: float = DEFAULT_MAX_SUBSTEP) -> None:
-        if not (math.isfinite(max_substep) and max_substep > 0.0):
-            raise ValueError(f"max_substep = {max_substep!r} s must be > 0")
+        if not (isinstance(max_substep, (int, float)) and 1e-6 <= max_substep <= 0.01):
+            raise ValueError(f"max_substep = {max_substep!r} s must be in [1e-6, 0.01] s")
         self.max_substep = float(max_substep)
         super().__init__(params, max_substep)
         self._step = k.dynamic_step_buffer
@@ -623,8 +623,11 @@ class LinearDamper(Damper):
         return c * (1.0 - self._opening * (1.0 - self.soft_ratio)) * velocity
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
-        if not (0.0 < dt < math.inf and 0.0 <= command <= 1.0 and math.isfinite(velocity)
-                and math.isfinite(position)):
+        try:
+            good = 0.0 < dt < math.inf and 0.0 <= command <= 1.0 and math.isfinite(velocity) and math.isfinite(position)
+        except TypeError:
+            good = False
+        if not good:
             _check_step_inputs(self, position, velocity, dt, command)
         if dt != self._last_dt:
             self._last_dt = dt

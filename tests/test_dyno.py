@@ -153,3 +153,26 @@ def test_interrupted_run_keeps_finished_tests(tmp_path, monkeypatch, capsys):
     with open(out / "characteristic.csv") as fh:
         assert [float(r["peak_velocity_m_s"]) for r in csv.DictReader(fh)] == [0.3]
     assert json.loads((out / "summary.json").read_text())["interrupted"] is True
+
+
+def test_valve_that_never_opens_gives_null_in_summary(params, tmp_path):
+    stiff = params.replace(**{"piston.rebound_valve.spring_preload": 1e5})
+    result = run_dyno(stiff, frequencies=[2.0], velocities=[0.5])
+    assert result.rebound_knee_velocity == math.inf
+    write_dyno(result, tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["rebound_knee_velocity_m_s"] is None
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"velocities": None, "frequencies": "2"}, "frequencies = '2': must be a sequence"),
+     ({"amplitudes": [0.01, "x"]}, "amplitudes: 'x' is not a number"),
+     ({"linear_coefficients": (1.0,)}, "give \\(rebound, compression\\)"),
+     ({"frequencies": [1e-4]}, "needs .* samples"),
+     ({"cycles": 1}, "cycles = 1"),
+     ({"max_dt": 0.0}, "max_dt = 0.0")],
+)
+def test_run_dyno_rejects_bad_arguments(params, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        run_dyno(params, fidelity="linear", **kwargs)

@@ -342,6 +342,15 @@ def test_bad_step_input_names_the_argument(cls, position, velocity, dt, command,
         d.step(position, velocity, dt, command)
 
 
+@pytest.mark.parametrize("cls", [DynamicDamper, QuasiStaticDamper, LinearDamper])
+def test_non_numeric_input_is_a_type_error(cls):
+    d = cls()
+    with pytest.raises(TypeError, match="position must be a real number"):
+        d.step("0.01", 0.0, 1e-3)
+    with pytest.raises(ValueError, match="velocity"):
+        d.reset(0.0, math.nan)
+
+
 def test_position_beyond_the_chambers_is_an_error(params):
     d = DynamicDamper(params)
     with pytest.raises(ValueError, match=r"position = 0\.5 m is outside"):
