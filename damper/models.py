@@ -366,6 +366,20 @@ class _Hydraulic(Damper):
         self._make_views()
         self.reset()
 
+    _failure = ""
+
+    def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
+        try:
+            force = self._step(self._buf, position, velocity, dt, command)
+        except TypingError:
+            _check_step_inputs(self, position, velocity, dt, command)
+            raise
+        if force != force:  # NaN: a bad input, or the model failed
+            _check_step_inputs(self, position, velocity, dt, command)
+            raise RuntimeError(f"{type(self).__name__}.step: {self._failure} at position {position!r} m, "
+                               f"velocity {velocity!r} m/s, dt {dt!r} s")
+        return force
+
     def _make_views(self) -> None:
         n = int(self._buf[k.S_SIZE + k.P_TABLE_N])
         self._S = self._buf[:k.S_SIZE]
@@ -529,19 +543,7 @@ class DynamicDamper(_Hydraulic):
         super().__init__(params, max_substep)
         self._step = k.dynamic_step_buffer
 
-    def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
-        try:
-            force = self._step(self._buf, position, velocity, dt, command)
-        except TypingError:
-            _check_step_inputs(self, position, velocity, dt, command)
-            raise
-        if force != force:
-            _check_step_inputs(self, position, velocity, dt, command)
-            raise RuntimeError(
-                f"DynamicDamper.step: no convergence at position {position!r} m, velocity {velocity!r} m/s, "
-                f"dt {dt!r} s even with {2**8} times the substeps"
-            )
-        return force
+    _failure = "no convergence even with 2^8 times the substeps"
 
 
 class QuasiStaticDamper(_Hydraulic):
@@ -559,17 +561,7 @@ class QuasiStaticDamper(_Hydraulic):
         super().__init__(params)
         self._step = k.quasi_static_step_buffer
 
-    def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
-        try:
-            force = self._step(self._buf, position, velocity, dt, command)
-        except TypingError:
-            _check_step_inputs(self, position, velocity, dt, command)
-            raise
-        if force != force:
-            _check_step_inputs(self, position, velocity, dt, command)
-            raise RuntimeError(f"QuasiStaticDamper.step: no solution at position {position!r} m, "
-                               f"velocity {velocity!r} m/s")
-        return force
+    _failure = "the valve network cannot pass the flow the stroke demands"
 
 
 class LinearDamper(Damper):
