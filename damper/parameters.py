@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import typing
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -44,6 +45,8 @@ __all__ = [
     "OVERTRAVEL",
     "ParameterError",
     "PassageHoles",
+    "build_parameters",
+    "quantity",
     "PistonValve",
     "RectangularHoles",
     "SemiActiveValve",
@@ -65,7 +68,7 @@ def _q(unit: str, rule: str, doc: str) -> Any:
 
 
 # rule name -> (test, phrase used in the error message)
-_RULES = {
+RULES = {
     "positive": (lambda v: v > 0.0, "must be > 0"),
     "nonnegative": (lambda v: v >= 0.0, "must be >= 0"),
     "fraction": (lambda v: 0.0 <= v < 1.0, "must be in [0, 1)"),
@@ -74,6 +77,7 @@ _RULES = {
     "count": (lambda v: 0 <= v <= MAX_COUNT, f"must be an integer in [0, {MAX_COUNT}]"),
     "count1": (lambda v: 1 <= v <= MAX_COUNT, f"must be an integer in [1, {MAX_COUNT}]"),
     "air": (lambda v: 0.0 <= v <= 0.05, "must be in [0, 0.05] (more entrained air is foam, not oil)"),
+    "timestep": (lambda v: 1e-5 <= v <= 2e-3, "must be in [1e-5, 2e-3] s (the damper's host-step range)"),
     "exponent": (lambda v: 1.0 <= v <= 1.67, "must be in [1, 1.67] (isothermal to monatomic adiabatic)"),
 }
 
@@ -263,11 +267,41 @@ def to_dict(params: Any) -> dict[str, Any]:
     return dataclasses.asdict(params)
 
 
+def quantity(unit: str, rule: str, doc: str) -> Any:
+    """Dataclass field of a parameter set: its unit, its rule (see ``RULES``) and its meaning.
+
+    Parameter dataclasses elsewhere in the project (the vehicle's) use this too, so that
+    every parameter file is checked and reported the same way by :func:`build_parameters`.
+    """
+    return _q(unit, rule, doc)
+
+
+def build_parameters(cls: type, data: Any, source: str) -> Any:
+    """Build a (nested) parameter dataclass from a dict, checking every field.
+
+    Raises
+    ------
+    ParameterError
+        Listing every problem (unknown, missing, non-numeric, non-finite or out-of-rule
+        field) with the field and the value, prefixed by ``source``.
+    """
+    problems: list[str] = []
+    obj = _build(cls, data, "", problems)
+    if problems:
+        raise ParameterError(_message(source, problems))
+    return obj
+
+
+def _message(source: str, problems: list[str]) -> str:
+    return f"{source}: " + (problems[0] if len(problems) == 1 else "\n  " + "\n  ".join(problems))
+
+
 def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
     if not isinstance(data, dict):
         problems.append(f"[{path}] must be a table, got {data!r}")
         return None
     names = {f.name for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
     for key in data:
         if key not in names:
             problems.append(f"[{path}] unknown key '{key}' (valid: {', '.join(sorted(names))})")
@@ -279,8 +313,8 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
                 problems.append(f"{where}: missing")
             continue
         value = data[f.name]
-        if dataclasses.is_dataclass(f.type) or isinstance(f.type, str) and f.type in _NESTED:
-            sub = _NESTED[f.type if isinstance(f.type, str) else f.type.__name__]
+        sub = hints[f.name]
+        if dataclasses.is_dataclass(sub):
             kwargs[f.name] = _build(sub, value, where, problems)
             continue
         if f.name == "name":
@@ -290,6 +324,12 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
             continue
         rule = f.metadata["rule"]
         unit = f.metadata["unit"]
+        if rule.startswith("choice:"):
+            choices = rule[len("choice:"):].split(",")
+            if value not in choices:
+                problems.append(f"{where} = {value!r}: must be one of {', '.join(choices)}")
+            kwargs[f.name] = value
+            continue
         if rule.startswith("count"):
             if isinstance(value, bool) or not isinstance(value, int):
                 problems.append(f"{where} = {value!r}: must be an integer")
@@ -302,7 +342,7 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
             if not math.isfinite(value):
                 problems.append(f"{where} = {value!r}: must be finite [{unit}]")
                 continue
-        test, phrase = _RULES[rule]
+        test, phrase = RULES[rule]
         if not test(value):
             problems.append(f"{where} = {value!r}: {phrase} [{unit}]")
         kwargs[f.name] = value
@@ -316,23 +356,6 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
         return None
 
 
-_NESTED = {
-    c.__name__: c
-    for c in (
-        Geometry,
-        Oil,
-        Gas,
-        CircularHoles,
-        PassageHoles,
-        RectangularHoles,
-        DiscValve,
-        DeflectingDiscValve,
-        PistonValve,
-        BaseValve,
-        Friction,
-        SemiActiveValve,
-    )
-}
 
 
 def _geometry_problems(p: DamperParameters) -> list[str]:
@@ -412,8 +435,7 @@ def from_dict(data: Any, source: str = "<dict>") -> DamperParameters:
     if params is not None and not problems:
         problems.extend(_geometry_problems(params))
     if problems:
-        raise ParameterError(f"{source}: " + ("; ".join(problems) if len(problems) < 2 else
-                             "\n  " + "\n  ".join(problems)))
+        raise ParameterError(_message(source, problems))
     return params
 
 

@@ -1,0 +1,374 @@
+"""Road profiles: ISO 8608 random roads, discrete events, measured profiles, tyre enveloping.
+
+A :class:`RoadProfile` is a height [m] sampled along the distance [m]; the simulator turns
+it into a time signal at a vehicle speed (``t = x / v``). All inputs are checked: a NaN or
+inf in a profile, a negative speed or length, an unknown class raise ``ValueError`` naming
+the argument and the value.
+
+References
+----------
+ISO 8608:2016, Mechanical vibration - Road surface profiles - Reporting of measured data;
+see ``shared/reference/ride-standards.md`` for the PSD, the classes and the pitfalls.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "EVENTS",
+    "ISO8608_CLASSES",
+    "RoadEvent",
+    "RoadProfile",
+    "band_rms",
+    "default_event",
+    "envelope",
+    "event_road",
+    "flat_road",
+    "iso8608_psd",
+    "iso8608_road",
+    "load_profile_csv",
+]
+
+ISO8608_CLASSES = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
+"""Geometric-mean G_d(n0) of each ISO 8608 class [m^3] (16e-6 for A ... 262144e-6 for H)."""
+
+N0 = 0.1
+"""Reference spatial frequency of ISO 8608 [cycles/m]."""
+
+
+@dataclass(frozen=True)
+class RoadProfile:
+    """Road height along the distance.
+
+    Attributes
+    ----------
+    distance : ndarray
+        Strictly increasing distances [m], evenly spaced.
+    height : ndarray
+        Heights [m], finite.
+    name : str
+        Description for reports.
+    """
+
+    distance: np.ndarray = field(repr=False)
+    height: np.ndarray = field(repr=False)
+    name: str = "road"
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.distance, dtype=float)
+        h = np.asarray(self.height, dtype=float)
+        if d.ndim != 1 or d.shape != h.shape or d.size < 2:
+            raise ValueError(f"road '{self.name}': distance and height must be 1-D arrays of the same length >= 2")
+        bad = np.flatnonzero(~np.isfinite(h))
+        if bad.size:
+            raise ValueError(f"road '{self.name}': height[{bad[0]}] = {h[bad[0]]!r} at distance {d[bad[0]]!r} m "
+                             "is not finite")
+        if not np.all(np.isfinite(d)) or np.any(np.diff(d) <= 0):
+            i = int(np.flatnonzero(~(np.diff(d) > 0))[0]) if np.any(~(np.diff(d) > 0)) else 0
+            raise ValueError(f"road '{self.name}': distance must increase strictly (distance[{i}] = {d[i]!r}, "
+                             f"distance[{i + 1}] = {d[i + 1]!r})")
+        object.__setattr__(self, "distance", d)
+        object.__setattr__(self, "height", h)
+
+    @property
+    def length(self) -> float:
+        """Covered distance [m]."""
+        return float(self.distance[-1] - self.distance[0])
+
+    def height_at(self, x: np.ndarray | float) -> np.ndarray:
+        """Linear interpolation of the height at distances ``x`` [m] (must lie on the road)."""
+        x = np.asarray(x, dtype=float)
+        if np.any(x < self.distance[0] - 1e-9) or np.any(x > self.distance[-1] + 1e-9):
+            raise ValueError(f"road '{self.name}' covers {self.distance[0]:g} ... {self.distance[-1]:g} m; "
+                             f"asked for {x.min():g} ... {x.max():g} m (a longer road or a shorter run)")
+        return np.interp(x, self.distance, self.height)
+
+    def time_signal(self, speed: float, times: np.ndarray, start: float | None = None) -> np.ndarray:
+        """Height [m] seen by a tyre moving at ``speed`` [m/s] at ``times`` [s] from ``start`` [m]."""
+        if not (math.isfinite(speed) and speed > 0.0):
+            raise ValueError(f"speed = {speed!r} m/s must be finite and > 0")
+        x0 = self.distance[0] if start is None else start
+        return self.height_at(x0 + speed * np.asarray(times, dtype=float))
+
+
+def _check_positive(name: str, value: float) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} must be a number") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} = {value!r} must be finite and > 0")
+    return value
+
+
+def _gd_n0(road_class: str | None, gd_n0: float | None) -> float:
+    if (road_class is None) == (gd_n0 is None):
+        raise ValueError("give either road_class (A-H) or gd_n0 [m^3], not both or neither")
+    if road_class is not None:
+        key = str(road_class).upper()
+        if key not in ISO8608_CLASSES:
+            raise ValueError(f"road_class = {road_class!r}: unknown ISO 8608 class (valid: A, B, C, D, E, F, G, H)")
+        return ISO8608_CLASSES[key]
+    return _check_positive("gd_n0", gd_n0)
+
+
+def iso8608_psd(n: np.ndarray, gd_n0: float, waviness: float = 2.0) -> np.ndarray:
+    """One-sided displacement PSD ``G_d(n) = G_d(n0) (n / n0)^-w`` [m^3] at ``n`` [cycles/m]."""
+    return gd_n0 * (np.asarray(n, dtype=float) / N0) ** (-waviness)
+
+
+def band_rms(gd_n0: float, band: tuple[float, float], waviness: float = 2.0) -> float:
+    """RMS height of an ISO 8608 road limited to ``band`` = (n1, n2) [m].
+
+    For ``w = 2``: ``sigma^2 = G_d(n0) n0^2 (1/n1 - 1/n2)``; in general the integral of the PSD.
+    """
+    n1, n2 = band
+    if waviness == 1.0:
+        var = gd_n0 * N0 * math.log(n2 / n1)
+    else:
+        var = gd_n0 * N0**waviness * (n2 ** (1 - waviness) - n1 ** (1 - waviness)) / (1 - waviness)
+    return math.sqrt(var)
+
+
+def iso8608_road(
+    road_class: str | None = "C",
+    length: float = 1000.0,
+    *,
+    gd_n0: float | None = None,
+    dx: float = 0.05,
+    band: tuple[float, float] = (0.01, 10.0),
+    waviness: float = 2.0,
+    seed: int | None = 0,
+) -> RoadProfile:
+    """Random road with the ISO 8608 displacement PSD, band-limited, seeded and reproducible.
+
+    Synthesis: a sum of cosines with independent uniform random phases and amplitudes
+    ``sqrt(2 G_d(n_k) dn)`` on the spatial frequencies ``n_k = k dn`` inside ``band``,
+    evaluated by an inverse real FFT. The frequency spacing ``dn = 1 / L_p`` belongs to a
+    period ``L_p`` of at least twice ``length`` (rounded up to a power-of-two sample
+    count), so the profile does not repeat within the road. ``dx`` must resolve the upper
+    band edge (``dx <= 1 / (2 n2)``).
+
+    Parameters
+    ----------
+    road_class : {"A", ..., "H"} or None
+        ISO 8608 class (its geometric-mean ``G_d(n0)``); None to give ``gd_n0``.
+    length : float
+        Road length [m].
+    gd_n0 : float, optional
+        ``G_d(n0)`` [m^3] for any roughness between or beyond the classes.
+    dx : float
+        Sample spacing [m].
+    band : (float, float)
+        Spatial-frequency band (n1, n2) [cycles/m]; ISO's 0.011-2.83 is the classification
+        band, 0.01-10 covers what a tyre can feel.
+    waviness : float
+        Exponent w (2 in ISO 8608).
+    seed : int or None
+        Seed of ``numpy.random.default_rng``; the same seed gives the same road bit for bit.
+    """
+    gd = _gd_n0(road_class, gd_n0)
+    length = _check_positive("length", length)
+    dx = _check_positive("dx", dx)
+    n1, n2 = (_check_positive("band[0]", band[0]), _check_positive("band[1]", band[1]))
+    if not n1 < n2:
+        raise ValueError(f"band = {band!r}: the lower edge must be below the upper one")
+    if dx > 1.0 / (2.0 * n2) * (1 + 1e-12):
+        raise ValueError(f"dx = {dx!r} m cannot resolve the band's upper edge {n2!r} cycles/m (need dx <= {1 / (2 * n2):g} m)")
+    n_samples = 1 << max(4, math.ceil(math.log2(2.0 * length / dx)))
+    dn = 1.0 / (n_samples * dx)
+    k = np.arange(n_samples // 2 + 1)
+    n = k * dn
+    inside = (n >= n1) & (n <= n2)
+    rng = np.random.default_rng(seed)
+    phases = rng.uniform(0.0, 2.0 * math.pi, size=k.size)
+    amplitude = np.zeros(k.size)
+    amplitude[inside] = np.sqrt(2.0 * iso8608_psd(n[inside], gd, waviness) * dn)
+    # irfft(X)[j] = (1/N) sum_k (X_k e^{2 pi i k j / N} + c.c.) for 0 < k < N/2: X_k = N/2 A_k e^{i phi_k}
+    spectrum = 0.5 * n_samples * amplitude * np.exp(1j * phases)
+    height = np.fft.irfft(spectrum, n=n_samples)
+    count = int(math.floor(length / dx + 1e-9)) + 1
+    label = f"ISO 8608 class {road_class.upper()}" if road_class is not None else f"ISO 8608 G_d(n0)={gd:.3g} m^3"
+    return RoadProfile(distance=dx * np.arange(count), height=height[:count], name=f"{label}, seed {seed}")
+
+
+def flat_road(length: float = 100.0, dx: float = 0.05) -> RoadProfile:
+    """A flat road of ``length`` [m]."""
+    length = _check_positive("length", length)
+    dx = _check_positive("dx", dx)
+    count = int(math.floor(length / dx + 1e-9)) + 1
+    return RoadProfile(distance=dx * np.arange(count), height=np.zeros(count), name="flat")
+
+
+# ---- discrete events --------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RoadEvent:
+    """A discrete obstacle: its shape over a local coordinate ``0 <= s <= length``.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`EVENTS`.
+    height : float
+        Height [m] (negative: a pothole depth, a step down).
+    length : float
+        Length along the road [m] (for a step, its ramp).
+    """
+
+    kind: str
+    height: float
+    length: float
+
+    def __post_init__(self) -> None:
+        if self.kind not in EVENTS:
+            raise ValueError(f"event kind = {self.kind!r}: unknown (valid: {', '.join(EVENTS)})")
+        if not math.isfinite(self.height):
+            raise ValueError(f"{self.kind}: height = {self.height!r} m must be finite")
+        _check_positive(f"{self.kind}: length", self.length)
+
+    def shape(self, s: np.ndarray) -> np.ndarray:
+        """Height [m] at local positions ``s`` [m]; zero before, the end level after."""
+        s = np.asarray(s, dtype=float)
+        u = np.clip(s / self.length, 0.0, 1.0)
+        inside = (s >= 0.0) & (s <= self.length)
+        if self.kind in ("half_sine", "pothole", "cleat"):
+            z = np.sin(math.pi * u)
+        elif self.kind == "one_minus_cos":
+            z = 0.5 * (1.0 - np.cos(2.0 * math.pi * u))
+        elif self.kind == "speed_hump":
+            z = 4.0 * u * (1.0 - u)
+        else:  # step: a short smooth (half-cosine) ramp to the new level, then stays there
+            return self.height * np.where(s < 0.0, 0.0, 0.5 * (1.0 - np.cos(math.pi * u)))
+        return self.height * np.where(inside, z, 0.0)
+
+    @property
+    def end_level(self) -> float:
+        """Road level change after the event [m] (nonzero only for a step)."""
+        return self.height if self.kind == "step" else 0.0
+
+
+EVENTS = {
+    # kind: (default height [m], default length [m], reasoning)
+    "half_sine": (0.05, 0.5, "a 50 mm bump over 0.5 m"),
+    "one_minus_cos": (0.05, 1.0, "a 50 mm smooth bump over 1 m"),
+    "speed_hump": (0.075, 3.7, "traffic-calming hump, 75-100 mm over 3.7-6.7 m (guidelines)"),
+    "step": (0.1, 0.02, "a 100 mm kerb (negative height: a step down) with a 20 mm ramp"),
+    "pothole": (-0.05, 0.5, "a 50 mm deep, 0.5 m long pothole"),
+    "cleat": (0.02, 0.05, "a 20 mm, 50 mm long cleat (short sharp bump)"),
+}
+"""Event kinds with realistic default height and length (ride-standards.md)."""
+
+
+def default_event(kind: str, height: float | None = None, length: float | None = None) -> RoadEvent:
+    """An event of ``kind`` with the default height and length unless given."""
+    if kind not in EVENTS:
+        raise ValueError(f"event kind = {kind!r}: unknown (valid: {', '.join(EVENTS)})")
+    h, length_default, _ = EVENTS[kind]
+    return RoadEvent(kind, h if height is None else height, length_default if length is None else length)
+
+
+def event_road(
+    events: list[tuple[float, RoadEvent]],
+    length: float,
+    *,
+    base: RoadProfile | None = None,
+    dx: float = 0.005,
+) -> RoadProfile:
+    """Events placed along a flat or random base road.
+
+    Parameters
+    ----------
+    events : list of (position [m], RoadEvent)
+        Each event starts at its position; several may follow each other (a step changes
+        the level for the rest of the road).
+    length : float
+        Road length [m].
+    base : RoadProfile, optional
+        A base road (e.g. :func:`iso8608_road`), resampled onto the event grid; flat if None.
+    dx : float
+        Sample spacing [m]; fine by default so short events (a cleat) are resolved.
+    """
+    length = _check_positive("length", length)
+    dx = _check_positive("dx", dx)
+    count = int(math.floor(length / dx + 1e-9)) + 1
+    x = dx * np.arange(count)
+    z = np.zeros(count) if base is None else base.height_at(base.distance[0] + x)
+    names = []
+    for position, event in events:
+        if not (math.isfinite(position) and 0.0 <= position <= length):
+            raise ValueError(f"event {event.kind} at {position!r} m: must be within the road (0 ... {length:g} m)")
+        z = z + event.shape(x - position)
+        names.append(f"{event.kind} {1e3 * event.height:g} mm x {event.length:g} m at {position:g} m")
+    return RoadProfile(distance=x, height=z, name=("; ".join(names) or "flat") + ("" if base is None else
+                                                                              f" on {base.name}"))
+
+
+# ---- measured profiles and enveloping -----------------------------------------------
+
+
+def load_profile_csv(path: str | Path, *, dx: float | None = None, min_length: float | None = None) -> RoadProfile:
+    """Read a measured profile: a CSV of distance [m], height [m] (a header row is allowed).
+
+    The profile is checked (numbers, finite heights, strictly increasing distances, enough
+    length for the run) and resampled to an even spacing ``dx`` (default: the median spacing).
+
+    Raises
+    ------
+    ValueError
+        Naming the file, the row and the value.
+    """
+    path = Path(path)
+    rows = []
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            for number, row in enumerate(csv.reader(fh), start=1):
+                if not row or all(not c.strip() for c in row):
+                    continue
+                if len(row) < 2:
+                    raise ValueError(f"{path}, row {number}: need two columns (distance m, height m), got {row!r}")
+                try:
+                    rows.append((float(row[0]), float(row[1])))
+                except ValueError:
+                    if rows or number > 1:
+                        raise ValueError(f"{path}, row {number}: {row[:2]!r} are not numbers") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read road profile ({exc.strerror})") from None
+    if len(rows) < 2:
+        raise ValueError(f"{path}: fewer than two data rows")
+    data = np.array(rows)
+    d, h = data[:, 0], data[:, 1]
+    for i in np.flatnonzero(~np.isfinite(h))[:1]:
+        raise ValueError(f"{path}, data row {i + 1}: height = {h[i]!r} is not finite")
+    steps = np.diff(d)
+    for i in np.flatnonzero(~(steps > 0))[:1]:
+        raise ValueError(f"{path}, data row {i + 2}: distance {d[i + 1]!r} m does not increase (previous {d[i]!r} m)")
+    spacing = float(np.median(steps)) if dx is None else _check_positive("dx", dx)
+    if min_length is not None and d[-1] - d[0] < min_length:
+        raise ValueError(f"{path}: covers {d[-1] - d[0]:g} m, the run needs {min_length:g} m")
+    x = d[0] + spacing * np.arange(int(math.floor((d[-1] - d[0]) / spacing + 1e-9)) + 1)
+    return RoadProfile(distance=x, height=np.interp(x, d, h), name=path.name)
+
+
+def envelope(profile: RoadProfile, contact_length: float = 0.2) -> RoadProfile:
+    """Tyre enveloping: the moving average of the height over the contact length [m].
+
+    A point contact overstates short waves; averaging over the contact patch (0.1-0.25 m) is
+    the usual first-order tyre filter (ride-standards.md).
+    """
+    contact_length = _check_positive("contact_length", contact_length)
+    dx = float(profile.distance[1] - profile.distance[0])
+    width = max(1, int(round(contact_length / dx)))
+    if width == 1:
+        return profile
+    kernel = np.ones(width) / width
+    padded = np.pad(profile.height, (width // 2, width - 1 - width // 2), mode="edge")
+    return RoadProfile(distance=profile.distance, height=np.convolve(padded, kernel, mode="valid"),
+                       name=f"{profile.name}, enveloped over {contact_length:g} m")

@@ -1,0 +1,292 @@
+"""The quarter-car simulator: MuJoCo for the masses and springs, the damper submodel beside it.
+
+Coupling scheme (one physics step of length h, state at t_n)
+-----------------------------------------------------------
+1. Read the suspension stroke ``x_n = z_b - z_w`` and stroke velocity ``v_n`` from MuJoCo's
+   state (both slide joints are absolute and zero at static equilibrium, so the stroke is
+   the damper's position from mid-stroke, extension positive).
+2. Advance the damper from the previous sample to ``(x_n, v_n)`` (:meth:`Damper.step`, its
+   own implicit substeps) and get its rod force ``F_n`` (tension positive).
+3. Set the ``damper`` actuator to ``-F_n`` (the one place the damper force enters; a tendon
+   actuator's positive force pushes the suspension's ends apart), the ``tyre_damping``
+   actuator to the tyre damping force while in contact, the road (mocap) to ``z_r(t_n)``.
+4. ``mujoco.mj_step``: MuJoCo evaluates its springs and gravity at ``t_n`` and integrates.
+
+The damper force is thus explicit in the coupling, evaluated at the state the step starts
+from, exactly as MuJoCo treats its own forces with its semi-implicit Euler integrator; the
+damper's internal lag is resolved inside the damper. The coupling error is first order in h
+(the force is held over the step); ``tests/test_simulator.py`` holds it against the
+closed-form quarter car and checks that halving h changes random-road ride metrics by less
+than 1 %.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from damper import Damper, DynamicDamper
+from damper.models import _Hydraulic
+
+from .roads import RoadProfile
+from .vehicle import GRAVITY, SUSPENSION_LENGTH, VehicleParameters, build_model, static_layout, vehicle_preset
+
+__all__ = ["QuarterCar", "RunResult"]
+
+
+@dataclass
+class RunResult:
+    """Time histories of a run, one sample per physics step (state at the step's start).
+
+    Attributes
+    ----------
+    time : ndarray
+        [s].
+    road_height, road_velocity : ndarray
+        Road under the tyre [m], [m/s].
+    body_position, body_velocity, body_acceleration : ndarray
+        Sprung mass from static equilibrium [m], [m/s], [m/s^2] (acceleration without g).
+    wheel_position, wheel_velocity, wheel_acceleration : ndarray
+        Unsprung mass, likewise.
+    stroke, stroke_velocity : ndarray
+        Damper position from mid-stroke (extension positive) [m] and velocity [m/s].
+    damper_force : ndarray
+        Rod force, tension positive [N].
+    tyre_force : ndarray
+        Vertical tyre load [N] (>= 0; static load included).
+    contact : ndarray of bool
+        Tyre touching the road.
+    command : ndarray
+        Semi-active command applied [-].
+    pressures : dict of ndarray
+        ``rebound``, ``compression``, ``reserve`` chamber pressures [Pa] (hydraulic dampers
+        and ``record_pressures=True`` only).
+    speed : float
+        Vehicle speed [m/s].
+    static_tyre_force : float
+        [N].
+    road_name : str
+    """
+
+    time: np.ndarray
+    road_height: np.ndarray
+    road_velocity: np.ndarray
+    body_position: np.ndarray
+    body_velocity: np.ndarray
+    body_acceleration: np.ndarray
+    wheel_position: np.ndarray
+    wheel_velocity: np.ndarray
+    wheel_acceleration: np.ndarray
+    stroke: np.ndarray
+    stroke_velocity: np.ndarray
+    damper_force: np.ndarray
+    tyre_force: np.ndarray
+    contact: np.ndarray
+    command: np.ndarray
+    pressures: dict = field(default_factory=dict)
+    speed: float = 0.0
+    static_tyre_force: float = 0.0
+    road_name: str = ""
+
+    @property
+    def dt(self) -> float:
+        """Sample interval [s]."""
+        return float(self.time[1] - self.time[0])
+
+
+class QuarterCar:
+    """Quarter car in MuJoCo with a damper submodel advanced alongside every physics step.
+
+    Parameters
+    ----------
+    vehicle : VehicleParameters, optional
+        Defaults to the ``passenger_car`` vehicle preset.
+    damper : Damper, optional
+        Any damper model (dynamic, quasi-static, linear); defaults to
+        :class:`damper.DynamicDamper` with the ``passenger_car`` damper preset. It must
+        accept the car's travel (its half stroke must exceed the travel to the bump stops).
+    """
+
+    def __init__(self, vehicle: VehicleParameters | None = None, damper: Damper | None = None) -> None:
+        self.vehicle = vehicle_preset() if vehicle is None else vehicle
+        self.damper = DynamicDamper() if damper is None else damper
+        if isinstance(self.damper, _Hydraulic):
+            half = 0.5 * self.damper.params.geometry.stroke
+            s = self.vehicle.suspension
+            for key, travel in (("compression_travel", s.compression_travel), ("rebound_travel", s.rebound_travel)):
+                if travel >= half:
+                    raise ValueError(f"vehicle suspension.{key} = {travel!r} m reaches the damper's end of travel "
+                                     f"(stroke/2 = {half!r} m) before its bump stop")
+        self.damper.reset()
+        self._static_damper_force = float(self.damper.force)
+        self.model = build_model(self.vehicle, self._static_damper_force)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._jb = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "body_z")]
+        self._jw = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "wheel_z")]
+        self._vb = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "body_z")]
+        self._vw = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "wheel_z")]
+        self._a_damper = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
+        self._a_tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
+        self._mocap = m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "road")]
+        self.layout = static_layout(self.vehicle, self._static_damper_force)
+        self.reset()
+
+    @property
+    def timestep(self) -> float:
+        """Physics step h [s]."""
+        return float(self.model.opt.timestep)
+
+    @property
+    def static_tyre_force(self) -> float:
+        """Static tyre load (m_s + m_u) g [N]."""
+        return (self.vehicle.masses.sprung + self.vehicle.masses.unsprung) * GRAVITY
+
+    def reset(self) -> None:
+        """Static equilibrium on a flat road at rest."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.damper.reset()
+        self.data.ctrl[self._a_damper] = -self.damper.force
+        mujoco.mj_forward(self.model, self.data)
+
+    def mechanical_energy(self, road_height: float = 0.0) -> float:
+        """Kinetic + gravitational + spring energy of the current state [J] (bump stops included).
+
+        Gravity is counted from the static positions; the tyre spring only while compressed.
+        """
+        v = self.vehicle
+        q, qd = self.data.qpos, self.data.qvel
+        zb, zw = q[self._jb], q[self._jw]
+        kinetic = 0.5 * (v.masses.sprung * qd[self._vb] ** 2 + v.masses.unsprung * qd[self._vw] ** 2)
+        gravity = GRAVITY * (v.masses.sprung * zb + v.masses.unsprung * zw)
+        length = SUSPENSION_LENGTH + zb - zw
+        spring = 0.5 * v.suspension.spring_rate * (length - self.layout.suspension_free_length) ** 2
+        tyre_compression = v.tyre.radius - (self.layout.hub_height + zw - road_height)
+        tyre = 0.5 * v.tyre.rate * max(tyre_compression, 0.0) ** 2
+        s, b = v.suspension, v.bump_stops
+        stops = 0.0
+        for depth in (SUSPENSION_LENGTH - s.compression_travel - length, length - SUSPENSION_LENGTH - s.rebound_travel):
+            if depth > 0.0:
+                stops += 0.5 * b.rate * depth**2
+            if depth > b.progressive_after:
+                stops += 0.5 * b.progressive_rate * (depth - b.progressive_after) ** 2
+        return kinetic + gravity + spring + tyre + stops
+
+    def run(
+        self,
+        road: RoadProfile,
+        speed: float,
+        duration: float,
+        *,
+        command: float | np.ndarray = 0.0,
+        start: float | None = None,
+        record_pressures: bool = True,
+    ) -> RunResult:
+        """Drive over ``road`` at ``speed`` for ``duration`` from static equilibrium.
+
+        Parameters
+        ----------
+        road : RoadProfile
+        speed : float
+            Vehicle speed [m/s], > 0.
+        duration : float
+            [s], > 0; the road must be long enough (``speed * duration`` from ``start``).
+        command : float or array_like
+            Semi-active command in [0, 1], one value or one per physics step.
+        start : float, optional
+            Distance on the road where the tyre starts [m] (default: the road's start).
+        record_pressures : bool
+            Record the hydraulic damper's chamber pressures (costs about 10 % of the run).
+
+        Raises
+        ------
+        ValueError
+            For a non-positive or non-finite speed or duration, a road that is too short,
+            a command outside [0, 1] or of the wrong length.
+        """
+        if not isinstance(road, RoadProfile):
+            raise TypeError(f"road must be a RoadProfile (see envs.roads), got {type(road).__name__}")
+        for name, value in (("speed", speed), ("duration", duration)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} = {value!r} must be finite and > 0")
+        h = self.timestep
+        n = int(round(duration / h))
+        if n < 2:
+            raise ValueError(f"duration = {duration!r} s is shorter than two physics steps of {h!r} s")
+        t = h * np.arange(n)
+        x0 = road.distance[0] if start is None else float(start)
+        need = x0 + speed * t[-1] + speed * h
+        if need > road.distance[-1] + 1e-9 or x0 < road.distance[0]:
+            raise ValueError(f"road '{road.name}' ends at {road.distance[-1]:g} m; {duration:g} s at {speed:g} m/s "
+                             f"from {x0:g} m needs {need:g} m")
+        zr = road.height_at(x0 + speed * t)
+        zr_next = road.height_at(x0 + speed * (t + h))
+        vr = (zr_next - zr) / h  # the road's mean rate over each step
+        commands = np.broadcast_to(np.asarray(command, dtype=float), (n,)) if np.ndim(command) == 0 else \
+            np.asarray(command, dtype=float)
+        if commands.shape != (n,):
+            raise ValueError(f"command has {commands.size} values; this run has {n} physics steps")
+        if not np.all((commands >= 0.0) & (commands <= 1.0)):
+            bad = int(np.flatnonzero(~((commands >= 0.0) & (commands <= 1.0)))[0])
+            raise ValueError(f"command[{bad}] = {commands[bad]!r} must be in [0, 1]")
+        self.reset()
+        m, d = self.model, self.data
+        hydraulic = record_pressures and isinstance(self.damper, _Hydraulic)
+        qpos, qvel, qacc, ctrl, mocap = d.qpos, d.qvel, d.qacc, d.ctrl, d.mocap_pos
+        jb, jw, ib, iw, ad, at = self._jb, self._jw, self._vb, self._vw, self._a_damper, self._a_tyre
+        mocap_row = mocap[self._mocap]
+        k_t, c_t = self.vehicle.tyre.rate, self.vehicle.tyre.damping
+        free_gap = self.vehicle.tyre.radius - self.layout.hub_height  # tyre compression = gap + z_r - z_w
+        step_damper = self.damper.step
+        mj_step = mujoco.mj_step
+        zr_list, vr_list, u_list = zr.tolist(), vr.tolist(), commands.tolist()
+        force = self.damper.force
+        # the hot loop: Python floats and list appends only; arrays are built once at the end
+        states, accels, forces, pressures = [], [], [], []
+        add_state, add_accel, add_force = states.append, accels.append, forces.append
+        add_pressure = pressures.append
+        S = self.damper._S if hydraulic else None
+        from damper._kernels import O_PC, O_PE, O_PR
+
+        for i in range(n):
+            zb, zw = qpos[jb], qpos[jw]
+            vb, vw = qvel[ib], qvel[iw]
+            x = zb - zw
+            v = vb - vw
+            if i:
+                force = step_damper(x, v, h, u_list[i])
+            ctrl[ad] = -force
+            z_road = zr_list[i]
+            compression = free_gap + z_road - zw
+            if compression > 0.0:
+                spring = k_t * compression
+                damping = c_t * (vr_list[i] - vw)
+                if damping < -spring:  # the tyre never pulls
+                    damping = -spring
+                ctrl[at] = damping
+                tyre = spring + damping
+            else:
+                ctrl[at] = 0.0
+                tyre = 0.0
+            mocap_row[2] = z_road
+            mj_step(m, d)
+            add_state((zb, zw, vb, vw))
+            add_accel((qacc[ib], qacc[iw]))
+            add_force((x, v, force, tyre))
+            if hydraulic:
+                add_pressure((S[O_PR], S[O_PC], S[O_PE]))
+        st = np.array(states)
+        ac = np.array(accels)
+        fo = np.array(forces)
+        pr = np.array(pressures) if hydraulic else None
+        return RunResult(
+            time=t, road_height=zr, road_velocity=vr, body_position=st[:, 0], body_velocity=st[:, 2],
+            body_acceleration=ac[:, 0], wheel_position=st[:, 1], wheel_velocity=st[:, 3],
+            wheel_acceleration=ac[:, 1], stroke=fo[:, 0], stroke_velocity=fo[:, 1], damper_force=fo[:, 2],
+            tyre_force=fo[:, 3], contact=fo[:, 3] > 0.0, command=np.array(commands),
+            pressures={} if pr is None else {"rebound": pr[:, 0], "compression": pr[:, 1], "reserve": pr[:, 2]},
+            speed=float(speed), static_tyre_force=self.static_tyre_force, road_name=road.name,
+        )

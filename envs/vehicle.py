@@ -1,0 +1,247 @@
+"""Vehicle (quarter-car) parameters and the MuJoCo model built from them through MjSpec.
+
+The MJCF file ``models/quarter_car.xml`` owns the structure (bodies, joints, tendons,
+actuators, names); this module owns the numbers: it loads a TOML preset, validates it with
+the project's parameter machinery (:func:`damper.parameters.build_parameters`) and applies
+it with ``mujoco.MjSpec`` (never by editing XML text), placing the bodies at static
+equilibrium.
+
+Geometry along z (road surface at 0): the wheel hub sits ``tyre.radius - d_t`` above the
+road, with the static tyre deflection ``d_t = (m_s + m_u) g / k_t``; the body mount sits
+``SUSPENSION_LENGTH`` above the hub. At that design position the damper is at mid-stroke.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import tomllib
+
+from damper.parameters import ParameterError, build_parameters, quantity
+from models import model_path
+
+__all__ = [
+    "GRAVITY",
+    "SUSPENSION_LENGTH",
+    "VehicleParameters",
+    "build_model",
+    "load_vehicle",
+    "static_layout",
+    "vehicle_preset",
+    "vehicle_preset_names",
+]
+
+GRAVITY = 9.81
+"""Gravitational acceleration [m/s^2] (the model's option)."""
+
+SUSPENSION_LENGTH = 0.4
+"""Hub-to-body-mount distance at the design (static) position [m]; only a reference length
+for the tendons, no physics depends on it."""
+
+_FAR = 100.0  # [m] the open end of a dead band
+
+
+@dataclass(frozen=True)
+class Masses:
+    """Quarter-car masses."""
+
+    sprung: float = quantity("kg", "positive", "body mass carried by this corner")
+    unsprung: float = quantity("kg", "positive", "wheel, hub, brake and half the links")
+
+
+@dataclass(frozen=True)
+class Suspension:
+    """Suspension spring (at the wheel: motion ratio 1) and travel to the bump stops."""
+
+    spring_rate: float = quantity("N/m", "positive", "wheel rate of the spring")
+    compression_travel: float = quantity("m", "positive", "static position to compression-stop contact")
+    rebound_travel: float = quantity("m", "positive", "static position to rebound-stop contact")
+
+
+@dataclass(frozen=True)
+class BumpStops:
+    """Two-stage (progressive) bump stops, the same at both ends of the travel."""
+
+    rate: float = quantity("N/m", "positive", "first-stage rate from contact")
+    progressive_rate: float = quantity("N/m", "nonnegative", "rate added in the second stage")
+    progressive_after: float = quantity("m", "positive", "stop deflection where the second stage starts")
+
+
+@dataclass(frozen=True)
+class Tyre:
+    """Point-contact tyre: a spring that only pushes, with a small damping in contact."""
+
+    rate: float = quantity("N/m", "positive", "radial stiffness k_t")
+    damping: float = quantity("N s/m", "nonnegative", "radial damping c_t (in contact only)")
+    radius: float = quantity("m", "positive", "free (unloaded) radius")
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Physics step and MuJoCo integrator."""
+
+    timestep: float = quantity("s", "timestep", "physics step h")
+    integrator: str = quantity("", "choice:Euler,RK4", "MuJoCo integrator (semi-implicit Euler or RK4)")
+
+
+@dataclass(frozen=True)
+class VehicleParameters:
+    """Complete quarter-car parameter set."""
+
+    masses: Masses
+    suspension: Suspension
+    bump_stops: BumpStops
+    tyre: Tyre
+    simulation: Simulation
+    name: str = "custom"
+
+    @property
+    def body_frequency(self) -> float:
+        """Undamped body-mode frequency, spring and tyre in series [Hz]."""
+        k = self.suspension.spring_rate * self.tyre.rate / (self.suspension.spring_rate + self.tyre.rate)
+        return math.sqrt(k / self.masses.sprung) / (2 * math.pi)
+
+    @property
+    def wheel_hop_frequency(self) -> float:
+        """Undamped wheel-hop frequency, body held still [Hz]."""
+        return math.sqrt((self.suspension.spring_rate + self.tyre.rate) / self.masses.unsprung) / (2 * math.pi)
+
+    def replace(self, **changes: Any) -> "VehicleParameters":
+        """A validated copy with dotted fields changed, e.g. ``replace(**{"masses.sprung": 400})``."""
+        import dataclasses
+
+        data = dataclasses.asdict(self)
+        for dotted, value in changes.items():
+            node = data
+            *parents, leaf = dotted.split(".")
+            for key in parents:
+                if not isinstance(node.get(key), dict):
+                    raise ParameterError(f"unknown vehicle parameter '{dotted}'")
+                node = node[key]
+            if leaf not in node or isinstance(node[leaf], dict):
+                raise ParameterError(f"unknown vehicle parameter '{dotted}'")
+            node[leaf] = value
+        return _from_dict(data, "replace()")
+
+
+def _from_dict(data: Any, source: str) -> VehicleParameters:
+    vehicle = build_parameters(VehicleParameters, data, source)
+    problems = []
+    stops = vehicle.bump_stops
+    for key in ("compression_travel", "rebound_travel"):
+        travel = getattr(vehicle.suspension, key)
+        if travel >= SUSPENSION_LENGTH / 2:
+            problems.append(f"suspension.{key} = {travel!r}: must be < {SUSPENSION_LENGTH / 2} m")
+    if stops.progressive_after >= SUSPENSION_LENGTH / 4:
+        problems.append(f"bump_stops.progressive_after = {stops.progressive_after!r}: must be < "
+                        f"{SUSPENSION_LENGTH / 4} m")
+    static = (vehicle.masses.sprung + vehicle.masses.unsprung) * GRAVITY / vehicle.tyre.rate
+    if static >= 0.5 * vehicle.tyre.radius:
+        problems.append(f"tyre.rate = {vehicle.tyre.rate!r}: static tyre deflection {static:.3g} m exceeds half "
+                        f"the radius {vehicle.tyre.radius!r} m")
+    if problems:
+        raise ParameterError(f"{source}: " + "; ".join(problems))
+    return vehicle
+
+
+def load_vehicle(path: str | Path) -> VehicleParameters:
+    """Read a vehicle TOML file (see ``envs/presets/passenger_car.toml``).
+
+    Raises
+    ------
+    ParameterError
+        Naming the file, the field and the value, for any unknown, missing, non-finite or
+        non-physical entry.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read vehicle parameter file ({exc.strerror})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"{path}: not a valid TOML text file ({exc})") from None
+    data.setdefault("name", path.stem)
+    return _from_dict(data, str(path))
+
+
+def vehicle_preset_names() -> list[str]:
+    """Names of the shipped vehicle presets."""
+    folder = resources.files("envs") / "presets"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def vehicle_preset(name: str = "passenger_car") -> VehicleParameters:
+    """A shipped vehicle preset by name (an unknown name lists the valid ones)."""
+    names = vehicle_preset_names()
+    if name not in names:
+        raise ParameterError(f"unknown vehicle preset '{name}' (valid: {', '.join(names)})")
+    with resources.as_file(resources.files("envs") / "presets" / f"{name}.toml") as path:
+        return load_vehicle(path)
+
+
+@dataclass(frozen=True)
+class StaticLayout:
+    """Positions and free lengths that put the quarter car at rest in equilibrium [m]."""
+
+    hub_height: float  # wheel hub above the road at rest
+    mount_height: float  # body mount above the road at rest
+    suspension_free_length: float  # spring free length (includes the damper's static force)
+    tyre_deflection: float  # static tyre deflection
+
+
+def static_layout(vehicle: VehicleParameters, damper_static_force: float = 0.0) -> StaticLayout:
+    """Static equilibrium of the quarter car.
+
+    Body: ``k_s (L_free - L_0) - F_d0 = m_s g`` with the damper's static rod force ``F_d0``
+    (tension positive; a gas-charged damper pushes, ``F_d0 < 0``, and carries part of the
+    body). Wheel and body together: ``k_t d_t = (m_s + m_u) g``.
+    """
+    m_s, m_u = vehicle.masses.sprung, vehicle.masses.unsprung
+    deflection = (m_s + m_u) * GRAVITY / vehicle.tyre.rate
+    hub = vehicle.tyre.radius - deflection
+    free = SUSPENSION_LENGTH + (m_s * GRAVITY + damper_static_force) / vehicle.suspension.spring_rate
+    return StaticLayout(hub_height=hub, mount_height=hub + SUSPENSION_LENGTH, suspension_free_length=free,
+                        tyre_deflection=deflection)
+
+
+def build_model(vehicle: VehicleParameters, damper_static_force: float = 0.0) -> mujoco.MjModel:
+    """Compile ``models/quarter_car.xml`` with the vehicle's numbers, at static equilibrium.
+
+    Parameters
+    ----------
+    vehicle : VehicleParameters
+    damper_static_force : float
+        The damper's rod force at rest at mid-stroke [N], tension positive (the gas force).
+    """
+    spec = mujoco.MjSpec.from_file(str(model_path("quarter_car.xml")))
+    layout = static_layout(vehicle, damper_static_force)
+    spec.option.timestep = vehicle.simulation.timestep
+    spec.option.integrator = {"Euler": mujoco.mjtIntegrator.mjINT_EULER,
+                              "RK4": mujoco.mjtIntegrator.mjINT_RK4}[vehicle.simulation.integrator]
+    spec.option.gravity = [0.0, 0.0, -GRAVITY]
+    spec.body("wheel").mass = vehicle.masses.unsprung
+    spec.body("body").mass = vehicle.masses.sprung
+    spec.body("wheel").pos = [0.0, 0.0, layout.hub_height]
+    spec.body("body").pos = [0.0, 0.0, layout.mount_height]
+    spec.geom("wheel_tyre").size = [vehicle.tyre.radius, 0.1, 0.0]
+
+    def spring(name: str, rate: float, lengths: tuple[float, float]) -> None:
+        tendon = spec.tendon(name)
+        tendon.stiffness = [rate, 0.0, 0.0]
+        tendon.springlength = list(lengths)
+
+    L0 = SUSPENSION_LENGTH
+    s, stops = vehicle.suspension, vehicle.bump_stops
+    spring("suspension", s.spring_rate, (layout.suspension_free_length, layout.suspension_free_length))
+    spring("tyre", vehicle.tyre.rate, (vehicle.tyre.radius, _FAR))
+    spring("compression_stop", stops.rate, (L0 - s.compression_travel, _FAR))
+    spring("compression_stop_progressive", stops.progressive_rate,
+           (L0 - s.compression_travel - stops.progressive_after, _FAR))
+    spring("rebound_stop", stops.rate, (0.0, L0 + s.rebound_travel))
+    spring("rebound_stop_progressive", stops.progressive_rate, (0.0, L0 + s.rebound_travel + stops.progressive_after))
+    return spec.compile()

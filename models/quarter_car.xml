@@ -1,0 +1,90 @@
+<!--
+  Quarter car for ride studies: a sprung body and a wheel on vertical slide joints over a
+  road that moves kinematically (a mocap body). SI units. Every element is named.
+
+  Forces (all along the vertical):
+  * suspension   linear spring between body and wheel (tendon spring);
+  * tyre         linear spring between road and wheel hub that can only push: a tendon spring
+                 with a dead band above the free radius, so it is zero once the wheel lifts;
+  * bump stops   compression and rebound stops at the travel limits, two stages each
+                 (progressive), as dead-band tendon springs on the suspension path;
+  * damper       ONE actuator on the suspension tendon: the simulator sets its control to
+                 minus the damper's rod force each physics step (a tendon actuator pushes the
+                 tendon's ends apart for a positive control; the damper's force is tension
+                 positive). This is the one place the damper force enters the model;
+  * tyre_damping actuator on the tyre tendon: the simulator applies the small tyre damping
+                 while the tyre is in contact (MuJoCo has no contact-only damping).
+  Gravity acts in -z.
+
+  The numbers below are the passenger-car preset; envs/vehicle.py rewrites masses, rates,
+  travel and timestep from a TOML preset through mujoco.MjSpec and places the bodies at
+  static equilibrium. The file also loads as it is: mujoco.MjModel.from_xml_path and
+  `python -m mujoco.viewer --mjcf=models/quarter_car.xml` (gravity only, no damper).
+-->
+<mujoco model="quarter_car">
+  <compiler angle="radian" inertiafromgeom="false"/>
+  <option timestep="0.001" integrator="Euler" gravity="0 0 -9.81"/>
+
+  <visual>
+    <global offwidth="800" offheight="600"/>
+  </visual>
+
+  <worldbody>
+    <light name="sun" pos="0 -2 3" dir="0 1 -1"/>
+    <camera name="side" pos="0 -3 0.6" xyaxes="1 0 0 0 0.2 1"/>
+
+    <body name="road" mocap="true" pos="0 0 0">
+      <geom name="road_surface" type="box" size="0.6 0.4 0.01" pos="0 0 -0.01" rgba="0.35 0.35 0.35 1"
+            contype="0" conaffinity="0"/>
+      <site name="road_contact" pos="0 0 0" size="0.01"/>
+    </body>
+
+    <body name="wheel" pos="0 0 0.2951">
+      <joint name="wheel_z" type="slide" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="40" diaginertia="1 1 1"/>
+      <geom name="wheel_tyre" type="cylinder" size="0.3 0.1" euler="1.5708 0 0" rgba="0.1 0.1 0.1 1"
+            contype="0" conaffinity="0"/>
+      <site name="wheel_hub" pos="0 0 0" size="0.02"/>
+    </body>
+
+    <body name="body" pos="0 0 0.6951">
+      <joint name="body_z" type="slide" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="350" diaginertia="10 10 10"/>
+      <geom name="body_shell" type="box" size="0.5 0.35 0.1" pos="0 0 0.1" rgba="0.2 0.4 0.8 1"
+            contype="0" conaffinity="0"/>
+      <site name="body_mount" pos="0 0 0" size="0.02"/>
+    </body>
+  </worldbody>
+
+  <tendon>
+    <spatial name="suspension" stiffness="20000" springlength="0.5693" width="0.01" rgba="0.8 0.6 0.1 1">
+      <site site="wheel_hub"/>
+      <site site="body_mount"/>
+    </spatial>
+    <spatial name="tyre" stiffness="200000" springlength="0.3 100" width="0.005">
+      <site site="road_contact"/>
+      <site site="wheel_hub"/>
+    </spatial>
+    <spatial name="compression_stop" stiffness="50000" springlength="0.36 100">
+      <site site="wheel_hub"/>
+      <site site="body_mount"/>
+    </spatial>
+    <spatial name="compression_stop_progressive" stiffness="1000000" springlength="0.35 100">
+      <site site="wheel_hub"/>
+      <site site="body_mount"/>
+    </spatial>
+    <spatial name="rebound_stop" stiffness="50000" springlength="0 0.44">
+      <site site="wheel_hub"/>
+      <site site="body_mount"/>
+    </spatial>
+    <spatial name="rebound_stop_progressive" stiffness="1000000" springlength="0 0.45">
+      <site site="wheel_hub"/>
+      <site site="body_mount"/>
+    </spatial>
+  </tendon>
+
+  <actuator>
+    <general name="damper" tendon="suspension" gainprm="1" ctrllimited="false"/>
+    <general name="tyre_damping" tendon="tyre" gainprm="1" ctrllimited="false"/>
+  </actuator>
+</mujoco>
