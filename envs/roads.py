@@ -67,12 +67,13 @@ class RoadProfile:
             raise ValueError(f"road '{self.name}': distance and height must be 1-D arrays of the same length >= 2")
         bad = np.flatnonzero(~np.isfinite(h))
         if bad.size:
-            raise ValueError(f"road '{self.name}': height[{bad[0]}] = {h[bad[0]]!r} at distance {d[bad[0]]!r} m "
+            raise ValueError(f"road '{self.name}': height[{bad[0]}] = {float(h[bad[0]])!r} at distance "
+                             f"{float(d[bad[0]])!r} m "
                              "is not finite")
         if not np.all(np.isfinite(d)) or np.any(np.diff(d) <= 0):
             i = int(np.flatnonzero(~(np.diff(d) > 0))[0]) if np.any(~(np.diff(d) > 0)) else 0
-            raise ValueError(f"road '{self.name}': distance must increase strictly (distance[{i}] = {d[i]!r}, "
-                             f"distance[{i + 1}] = {d[i + 1]!r})")
+            raise ValueError(f"road '{self.name}': distance must increase strictly (distance[{i}] = {float(d[i])!r}, "
+                             f"distance[{i + 1}] = {float(d[i + 1])!r})")
         object.__setattr__(self, "distance", d)
         object.__setattr__(self, "height", h)
 
@@ -346,10 +347,11 @@ def load_profile_csv(path: str | Path, *, dx: float | None = None, min_length: f
     data = np.array(rows)
     d, h = data[:, 0], data[:, 1]
     for i in np.flatnonzero(~np.isfinite(h))[:1]:
-        raise ValueError(f"{path}, data row {i + 1}: height = {h[i]!r} is not finite")
+        raise ValueError(f"{path}, data row {i + 1}: height = {float(h[i])!r} is not finite")
     steps = np.diff(d)
     for i in np.flatnonzero(~(steps > 0))[:1]:
-        raise ValueError(f"{path}, data row {i + 2}: distance {d[i + 1]!r} m does not increase (previous {d[i]!r} m)")
+        raise ValueError(f"{path}, data row {i + 2}: distance {float(d[i + 1])!r} m does not increase "
+                         f"(previous {float(d[i])!r} m)")
     spacing = float(np.median(steps)) if dx is None else _check_positive("dx", dx)
     if min_length is not None and d[-1] - d[0] < min_length:
         raise ValueError(f"{path}: covers {d[-1] - d[0]:g} m, the run needs {min_length:g} m")

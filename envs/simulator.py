@@ -231,7 +231,7 @@ class QuarterCar:
             raise ValueError(f"command has {commands.size} values; this run has {n} physics steps")
         if not np.all((commands >= 0.0) & (commands <= 1.0)):
             bad = int(np.flatnonzero(~((commands >= 0.0) & (commands <= 1.0)))[0])
-            raise ValueError(f"command[{bad}] = {commands[bad]!r} must be in [0, 1]")
+            raise ValueError(f"command[{bad}] = {float(commands[bad])!r} must be in [0, 1]")
         self.reset()
         m, d = self.model, self.data
         hydraulic = record_pressures and isinstance(self.damper, _Hydraulic)
@@ -251,13 +251,18 @@ class QuarterCar:
         S = self.damper._S if hydraulic else None
         from damper._kernels import O_PC, O_PE, O_PR
 
+        a_rel = 0.0
+        half = 0.5 * h
         for i in range(n):
             zb, zw = qpos[jb], qpos[jw]
             vb, vw = qvel[ib], qvel[iw]
             x = zb - zw
             v = vb - vw
             if i:
-                force = step_damper(x, v, h, u_list[i])
+                # the force is held over the step: sample the damper at the step's middle,
+                # predicted with the last acceleration (second-order coupling)
+                v_mid = v + half * a_rel
+                force = step_damper(x + half * v_mid, v_mid, h, u_list[i])
             ctrl[ad] = -force
             z_road = zr_list[i]
             compression = free_gap + z_road - zw
@@ -273,8 +278,10 @@ class QuarterCar:
                 tyre = 0.0
             mocap_row[2] = z_road
             mj_step(m, d)
+            ab, aw = qacc[ib], qacc[iw]
+            a_rel = ab - aw
             add_state((zb, zw, vb, vw))
-            add_accel((qacc[ib], qacc[iw]))
+            add_accel((ab, aw))
             add_force((x, v, force, tyre))
             if hydraulic:
                 add_pressure((S[O_PR], S[O_PC], S[O_PE]))

@@ -1,0 +1,242 @@
+"""The quarter car against the closed-form 2-DOF model, conservation laws and its own inputs."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from damper import DynamicDamper, LinearDamper, QuasiStaticDamper
+from damper.parameters import ParameterError
+from envs.roads import RoadProfile, default_event, event_road, flat_road, iso8608_road
+from envs.simulator import QuarterCar
+from envs.vehicle import load_vehicle, vehicle_preset
+from models import model_path
+
+
+def closed_form(vehicle, c, f):
+    """Steady-state complex amplitudes per unit road amplitude of the linear 2-DOF quarter car.
+
+    m_s z_b'' = -k_s (z_b - z_w) - c (z_b' - z_w')
+    m_u z_w'' =  k_s (z_b - z_w) + c (z_b' - z_w') - k_t (z_w - z_r) - c_t (z_w' - z_r')
+    Returns body acceleration, stroke (z_b - z_w) and dynamic tyre force amplitudes.
+    """
+    w = 2 * math.pi * f
+    ms, mu = vehicle.masses.sprung, vehicle.masses.unsprung
+    ks, kt, ct = vehicle.suspension.spring_rate, vehicle.tyre.rate, vehicle.tyre.damping
+    s = 1j * w
+    A = np.array([[ms * s**2 + c * s + ks, -(c * s + ks)], [-(c * s + ks), mu * s**2 + (c + ct) * s + ks + kt]])
+    zb, zw = np.linalg.solve(A, np.array([0.0, kt + ct * s]))
+    return abs(s**2 * zb), abs(zb - zw), abs((kt + ct * s) * (1 - zw))
+
+
+def fitted_amplitude(t, y, f):
+    """Amplitude of the frequency-f component by least squares on whole periods."""
+    w = 2 * math.pi * f
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    return math.hypot(coef[0], coef[1])
+
+
+@pytest.mark.parametrize("frequency", [0.5, 1.0, 1.2, 2.0, 5.0, 8.0, 11.0, 12.0, 15.0, 25.0])
+def test_linear_car_matches_closed_form_2dof(frequency):
+    vehicle = vehicle_preset()
+    c = 1500.0
+    car = QuarterCar(vehicle, LinearDamper(c))
+    # a 1 mm sine: small enough to stay in contact and off the bump stops at every frequency
+    amplitude, speed = 1e-3, 10.0
+    settle = max(4.0, 6 / frequency)  # the body mode decays with time constant ~0.5 s
+    periods = max(4, int(round(2.0 * frequency)))
+    duration = settle + periods / frequency
+    x = np.linspace(0.0, speed * (duration + 0.01), int(speed * (duration + 0.01) / 0.001) + 1)
+    road = RoadProfile(x, amplitude * np.sin(2 * math.pi * frequency * x / speed), name="sine")
+    r = car.run(road, speed, duration)
+    keep = r.time >= duration - periods / frequency
+    acc, stroke, tyre = closed_form(vehicle, c, frequency)
+    got = [fitted_amplitude(r.time[keep], y[keep], frequency) / amplitude
+           for y in (r.body_acceleration, r.stroke, r.tyre_force)]
+    # 1 % in amplitude (the issue's bar) at the preset's 1 ms step; measured at most 0.52 %
+    # (body acceleration at 25 Hz, where the step is 1/40 of a period)
+    assert got[0] == pytest.approx(acc, rel=0.01)
+    assert got[1] == pytest.approx(stroke, rel=0.01)
+    assert got[2] == pytest.approx(tyre, rel=0.01)
+
+
+def _energy(car, r):
+    """Mechanical energy of every sample of a run minus that of static equilibrium [J]."""
+    v, lay = car.vehicle, car.layout
+    from envs.vehicle import GRAVITY, SUSPENSION_LENGTH
+
+    kinetic = 0.5 * (v.masses.sprung * r.body_velocity**2 + v.masses.unsprung * r.wheel_velocity**2)
+    gravity = GRAVITY * (v.masses.sprung * r.body_position + v.masses.unsprung * r.wheel_position)
+    length = SUSPENSION_LENGTH + r.body_position - r.wheel_position
+    spring = 0.5 * v.suspension.spring_rate * ((length - lay.suspension_free_length) ** 2
+                                               - (SUSPENSION_LENGTH - lay.suspension_free_length) ** 2)
+    compression = v.tyre.radius - (lay.hub_height + r.wheel_position - r.road_height)
+    tyre = 0.5 * v.tyre.rate * (np.maximum(compression, 0.0) ** 2 - lay.tyre_deflection**2)
+    return kinetic + gravity + spring + tyre - GRAVITY * 0.0
+
+
+def test_energy_is_conserved_without_damping():
+    """No damper force, no tyre damping, RK4: after a bump the energy stays within 0.1 %.
+
+    The energy counted is kinetic + gravity + suspension and tyre springs, minus the static
+    equilibrium's; over the flat road after the bump nothing adds or removes energy. RK4's
+    error per step is (w h)^5 ~ 2e-6 at the 11.8 Hz wheel hop, so 10 s stay far inside.
+    """
+    vehicle = vehicle_preset().replace(**{"tyre.damping": 0.0, "simulation.integrator": "RK4"})
+    car = QuarterCar(vehicle, LinearDamper(1e-9))  # 1e-9 N s/m: nothing
+    road = event_road([(1.0, default_event("one_minus_cos", 0.01, 1.0))], 120.0)
+    r = car.run(road, 10.0, 10.5)
+    after = r.time >= 0.5  # the bump ends at 2 m = 0.2 s
+    energy = _energy(car, r)[after]
+    assert energy.min() > 1.0  # the bump did put energy in (joules)
+    assert np.all(r.contact)  # no lift-off: the tyre spring stays smooth
+    assert np.ptp(energy) <= 1e-3 * energy.mean()
+
+
+def test_euler_energy_error_is_first_order():
+    # the semi-implicit Euler preset oscillates its energy by ~ w h / 2; a sanity check of the
+    # energy bookkeeping itself: halving h halves the swing
+    swings = []
+    for h in (1e-3, 5e-4):
+        vehicle = vehicle_preset().replace(**{"tyre.damping": 0.0, "simulation.timestep": h})
+        car = QuarterCar(vehicle, LinearDamper(1e-9))
+        r = car.run(event_road([(1.0, default_event("one_minus_cos", 0.01, 1.0))], 40.0), 10.0, 3.0)
+        e = _energy(car, r)[r.time >= 0.5]
+        swings.append(np.ptp(e) / e.mean())
+    assert swings[1] == pytest.approx(swings[0] / 2, rel=0.2)
+
+
+@pytest.mark.parametrize("damper", [DynamicDamper, QuasiStaticDamper, lambda: LinearDamper(1500.0, 600.0)])
+def test_starts_in_static_equilibrium(damper):
+    car = QuarterCar(damper=damper())
+    r = car.run(flat_road(100.0), 10.0, 5.0)
+    # < 0.1 mm in 5 s (the issue's bar); the static spring preload includes the gas force
+    assert np.abs(r.body_position).max() < 1e-4 and np.abs(r.wheel_position).max() < 1e-4
+    assert r.tyre_force == pytest.approx(np.full(r.time.size, car.static_tyre_force), rel=1e-9)
+
+
+def test_large_bump_lifts_the_wheel_and_tyre_never_pulls():
+    car = QuarterCar()
+    road = event_road([(5.0, default_event("half_sine", 0.08, 0.3))], 60.0)
+    r = car.run(road, 60 / 3.6, 2.0)
+    assert (~r.contact).sum() >= 10  # airborne for at least 10 ms
+    assert r.tyre_force.min() >= 0.0
+    assert r.tyre_force.max() > 3 * car.static_tyre_force  # the impact
+
+
+def test_same_seed_same_trajectory_bit_for_bit():
+    runs = []
+    for seed in (3, 3, 4):
+        road = iso8608_road("D", 200.0, seed=seed)
+        runs.append(QuarterCar().run(road, 15.0, 5.0))
+    for name in ("body_acceleration", "stroke", "tyre_force", "damper_force"):
+        np.testing.assert_array_equal(getattr(runs[0], name), getattr(runs[1], name))
+    assert not np.array_equal(runs[0].road_height, runs[2].road_height)
+
+
+def _ride_metrics(r):
+    dlc = np.std(r.tyre_force) / r.static_tyre_force
+    return np.std(r.body_acceleration), np.std(r.stroke), dlc
+
+
+def test_halving_the_step_changes_ride_metrics_below_one_percent():
+    road = iso8608_road("C", 800.0, seed=11)
+    metrics = []
+    for h in (1e-3, 5e-4):
+        vehicle = vehicle_preset().replace(**{"simulation.timestep": h})
+        metrics.append(_ride_metrics(QuarterCar(vehicle).run(road, 20.0, 30.0)))
+    for a, b in zip(*metrics):
+        assert a == pytest.approx(b, rel=0.01)
+
+
+def test_iso8608_psd_and_rms():
+    from scipy.signal import welch
+
+    from envs.roads import ISO8608_CLASSES, band_rms, iso8608_psd
+
+    band = (0.02, 5.0)
+    road = iso8608_road("C", 5000.0, dx=0.05, band=band, seed=5)
+    # Welch one-sided PSD in cycles/m: segments of 200 m resolve 0.005 cycles/m
+    n, psd = welch(road.height, fs=1 / 0.05, nperseg=4096)
+    gd = ISO8608_CLASSES["C"]
+    for lo in 0.04 * 2.0 ** np.arange(6):  # octaves 0.04-0.08 ... 1.28-2.56 cycles/m
+        sel = (n >= lo) & (n < 2 * lo)
+        ratio = psd[sel].mean() / iso8608_psd(n[sel], gd).mean()
+        # 15 % per octave: Welch's estimate averages ~20 segments x bins (a few % scatter)
+        assert ratio == pytest.approx(1.0, rel=0.15), lo
+    assert np.std(road.height) == pytest.approx(band_rms(gd, band), rel=0.10)
+
+
+def test_road_does_not_repeat_within_its_length():
+    road = iso8608_road("C", 400.0, seed=1)
+    half = road.height.size // 2
+    assert not np.allclose(road.height[:half], road.height[half:2 * half])
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: iso8608_road("Z", 100.0), "unknown ISO 8608 class"),
+        (lambda: iso8608_road("C", -5.0), "length = -5.0"),
+        (lambda: RoadProfile(np.arange(3.0), np.array([0.0, np.nan, 0.0])), r"height\[1\] = nan"),
+        (lambda: RoadProfile(np.array([0.0, 1.0, 1.0]), np.zeros(3)), "must increase strictly"),
+        (lambda: QuarterCar().run(flat_road(10.0), -3.0, 1.0), "speed = -3.0"),
+        (lambda: QuarterCar().run(flat_road(10.0), 30.0, 1.0), "needs"),
+        (lambda: QuarterCar().run(flat_road(10.0), 1.0, 0.0), "duration = 0.0"),
+        (lambda: QuarterCar().run(flat_road(10.0), 1.0, 1.0, command=1.5), r"command\[0\] = 1.5"),
+        (lambda: default_event("ramp"), "unknown"),
+    ],
+)
+def test_bad_input_is_a_clear_error(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_measured_profile_csv(tmp_path):
+    from envs.roads import load_profile_csv
+
+    good = tmp_path / "p.csv"
+    good.write_text("distance_m,height_m\n0,0\n0.1,0.001\n0.25,0.002\n0.3,0.0\n")
+    road = load_profile_csv(good, dx=0.05)
+    assert road.distance[-1] == pytest.approx(0.3) and road.height_at(0.1) == pytest.approx(0.001)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("0,0\n0.1,nan\n")
+    with pytest.raises(ValueError, match="height = nan"):
+        load_profile_csv(bad)
+    bad.write_text("0,0\n0.1,0\n0.05,0\n")
+    with pytest.raises(ValueError, match="does not increase"):
+        load_profile_csv(bad)
+    with pytest.raises(ValueError, match="the run needs 5 m"):
+        load_profile_csv(good, min_length=5.0)
+
+
+def test_bad_vehicle_file_names_file_field_and_value(tmp_path):
+    bad = tmp_path / "car.toml"
+    text = (model_path("quarter_car.xml").parent.parent / "envs" / "presets" / "passenger_car.toml")
+    from importlib import resources
+
+    base = (resources.files("envs") / "presets" / "passenger_car.toml").read_text()
+    bad.write_text(base.replace("sprung = 350.0", "sprung = -350.0").replace('integrator = "Euler"',
+                                                                            'integrator = "Verlet"'))
+    with pytest.raises(ParameterError) as err:
+        load_vehicle(bad)
+    assert str(bad) in str(err.value) and "masses.sprung = -350.0" in str(err.value)
+    assert "simulation.integrator = 'Verlet'" in str(err.value)
+    assert text.name == "passenger_car.toml"
+
+
+def test_model_file_loads_and_every_element_is_named():
+    m = mujoco.MjModel.from_xml_path(str(model_path("quarter_car.xml")))
+    for kind, count in ((mujoco.mjtObj.mjOBJ_BODY, m.nbody), (mujoco.mjtObj.mjOBJ_JOINT, m.njnt),
+                        (mujoco.mjtObj.mjOBJ_GEOM, m.ngeom), (mujoco.mjtObj.mjOBJ_SITE, m.nsite),
+                        (mujoco.mjtObj.mjOBJ_TENDON, m.ntendon), (mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu)):
+        for i in range(1 if kind == mujoco.mjtObj.mjOBJ_BODY else 0, count):  # body 0 is the world
+            assert mujoco.mj_id2name(m, kind, i), (kind, i)
+    assert m.nu == 2 and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "damper") == 0
+
+
+def test_preset_modes_are_realistic():
+    v = vehicle_preset()
+    assert 1.0 <= v.body_frequency <= 1.5 and 10.0 <= v.wheel_hop_frequency <= 12.0
