@@ -1,5 +1,50 @@
-"""The MuJoCo world: quarter-car simulator, roads, ride measurements, gym env, controllers.
+"""The MuJoCo world: the quarter car, its roads, and (coming) the ride measurements and gym env.
 
-Empty until the quarter car lands (issue 3); the package exists so that the project's
-layout and its one-way dependency arrows (damper <- envs <- studies) are fixed from the start.
+Quick start::
+
+    from envs import QuarterCar, iso8608_road
+    car = QuarterCar()                                  # passenger car, dynamic hydraulic damper
+    run = car.run(iso8608_road("C", 500.0, seed=1), speed=20.0, duration=20.0)
+    run.body_acceleration, run.tyre_force               # named time histories (SI units)
+
+Dependency arrows: ``damper`` <- ``envs`` <- ``studies``.
 """
+
+from .roads import (
+    EVENTS,
+    ISO8608_CLASSES,
+    RoadEvent,
+    RoadProfile,
+    band_rms,
+    default_event,
+    envelope,
+    event_road,
+    flat_road,
+    iso8608_psd,
+    iso8608_road,
+    load_profile_csv,
+)
+from .simulator import QuarterCar, RunResult
+from .vehicle import VehicleParameters, build_model, load_vehicle, vehicle_preset, vehicle_preset_names
+
+__all__ = [
+    "EVENTS",
+    "ISO8608_CLASSES",
+    "QuarterCar",
+    "RoadEvent",
+    "RoadProfile",
+    "RunResult",
+    "VehicleParameters",
+    "band_rms",
+    "build_model",
+    "default_event",
+    "envelope",
+    "event_road",
+    "flat_road",
+    "iso8608_psd",
+    "iso8608_road",
+    "load_profile_csv",
+    "load_vehicle",
+    "vehicle_preset",
+    "vehicle_preset_names",
+]

@@ -5,19 +5,23 @@ Coupling scheme (one physics step of length h, state at t_n)
 1. Read the suspension stroke ``x_n = z_b - z_w`` and stroke velocity ``v_n`` from MuJoCo's
    state (both slide joints are absolute and zero at static equilibrium, so the stroke is
    the damper's position from mid-stroke, extension positive).
-2. Advance the damper from the previous sample to ``(x_n, v_n)`` (:meth:`Damper.step`, its
-   own implicit substeps) and get its rod force ``F_n`` (tension positive).
-3. Set the ``damper`` actuator to ``-F_n`` (the one place the damper force enters; a tendon
+2. The damper's force will be held over the step, so the damper is sampled at the step's
+   middle, predicted with the stroke acceleration of the previous step:
+   ``v_m = v_n + a_(n-1) h/2``, ``x_m = x_n + v_m h/2``. It advances from the previous
+   sample to ``(x_m, v_m)`` (:meth:`Damper.step`, its own implicit substeps) and returns
+   its rod force ``F`` (tension positive).
+3. Set the ``damper`` actuator to ``-F`` (the one place the damper force enters; a tendon
    actuator's positive force pushes the suspension's ends apart), the ``tyre_damping``
    actuator to the tyre damping force while in contact, the road (mocap) to ``z_r(t_n)``.
-4. ``mujoco.mj_step``: MuJoCo evaluates its springs and gravity at ``t_n`` and integrates.
+4. ``mujoco.mj_step``: MuJoCo evaluates its springs and gravity at ``t_n`` and integrates
+   (semi-implicit Euler by default).
 
-The damper force is thus explicit in the coupling, evaluated at the state the step starts
-from, exactly as MuJoCo treats its own forces with its semi-implicit Euler integrator; the
-damper's internal lag is resolved inside the damper. The coupling error is first order in h
-(the force is held over the step); ``tests/test_simulator.py`` holds it against the
-closed-form quarter car and checks that halving h changes random-road ride metrics by less
-than 1 %.
+Error: sampling the held force at ``t_n`` itself would be first order in h (2-3 % amplitude
+error around wheel hop at 1 ms); the mid-step sample makes it second order: at 1 ms the
+response to sinusoidal road input matches the closed-form quarter car within 0.52 % up to
+25 Hz, and halving h changes random-road ride metrics by well under 1 %
+(``tests/test_simulator.py``). Run results report the state at ``t_n`` and the force
+applied over ``[t_n, t_n + h]``.
 """
 
 from __future__ import annotations

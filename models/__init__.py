@@ -1,4 +1,4 @@
-"""MJCF models shipped with the package (``quarter_car.xml`` arrives with issue 3)."""
+"""MJCF models shipped with the package: ``quarter_car.xml``."""
 
 from importlib import resources
 from pathlib import Path
