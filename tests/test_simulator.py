@@ -8,7 +8,7 @@ import pytest
 
 from damper import DynamicDamper, LinearDamper, QuasiStaticDamper
 from damper.parameters import ParameterError
-from envs.roads import RoadProfile, default_event, event_road, flat_road, iso8608_road
+from envs.roads import RoadProfile, default_event, envelope, event_road, flat_road, iso8608_road
 from envs.simulator import QuarterCar
 from envs.vehicle import load_vehicle, vehicle_preset
 from models import model_path
@@ -240,3 +240,50 @@ def test_model_file_loads_and_every_element_is_named():
 def test_preset_modes_are_realistic():
     v = vehicle_preset()
     assert 1.0 <= v.body_frequency <= 1.5 and 10.0 <= v.wheel_hop_frequency <= 12.0
+
+
+def test_event_shapes_have_their_defining_values():
+    from envs.roads import EVENTS
+
+    for kind in EVENTS:
+        e = default_event(kind)
+        s = np.array([-0.1, 0.0, 0.5 * e.length, e.length, e.length + 1.0])
+        z = e.shape(s)
+        assert z[0] == 0.0 and z[1] == pytest.approx(0.0, abs=1e-15)
+        if kind == "step":
+            assert z[-1] == pytest.approx(e.height) and z[2] == pytest.approx(0.5 * e.height)
+        else:  # every bump and dip peaks at mid-length with its height and ends at zero
+            assert z[2] == pytest.approx(e.height) and z[-1] == 0.0 and z[3] == pytest.approx(0.0, abs=1e-15)
+    hump = default_event("speed_hump")
+    assert hump.shape(np.array([0.25 * hump.length]))[0] == pytest.approx(0.75 * hump.height)  # 4 u (1 - u)
+
+
+def test_events_in_sequence_on_a_random_base():
+    base = iso8608_road("B", 60.0, seed=2)
+    road = event_road([(10.0, default_event("step", 0.05)), (30.0, default_event("pothole"))], 50.0, base=base)
+    flat = event_road([(10.0, default_event("step", 0.05)), (30.0, default_event("pothole"))], 50.0)
+    np.testing.assert_allclose(road.height - flat.height, base.height_at(road.distance), atol=1e-15)
+    assert flat.height_at(20.0) == pytest.approx(0.05)  # the kerb keeps the new level
+    assert flat.height_at(30.25) == pytest.approx(0.05 - 0.05)  # the pothole's bottom below it
+
+
+def test_tyre_envelope_is_a_moving_average():
+    x = np.arange(0.0, 20.0, 0.005)
+    wavelength = 0.2
+    sine = RoadProfile(x, 0.01 * np.sin(2 * math.pi * x / wavelength))
+    # a moving average over one wavelength removes that wave (away from the ends)
+    smooth = envelope(sine, contact_length=wavelength)
+    assert np.abs(smooth.height[200:-200]).max() < 1e-4 * 0.01 * 50
+    step = event_road([(10.0, default_event("step", 0.1, 0.005))], 20.0)
+    ramp = envelope(step, 0.2)
+    # a step becomes a ramp as long as the contact patch
+    rising = ramp.distance[(ramp.height > 0.001) & (ramp.height < 0.099)]
+    assert rising.max() - rising.min() == pytest.approx(0.2, abs=0.011)
+
+
+def test_time_signal_follows_the_speed():
+    road = iso8608_road("C", 100.0, seed=3)
+    t = np.linspace(0.0, 2.0, 11)
+    np.testing.assert_allclose(road.time_signal(25.0, t), road.height_at(25.0 * t))
+    with pytest.raises(ValueError, match="speed = 0.0"):
+        road.time_signal(0.0, t)
