@@ -1,0 +1,235 @@
+"""Ride metrics: ISO 2631-1 comfort, road holding, working space, damper and event figures, IRI.
+
+One implementation for the studies and (later) the gym environment. SI units: accelerations
+[m/s^2], forces [N], strokes [m], times [s].
+
+References
+----------
+ISO 2631-1:1997, Mechanical vibration and shock - Evaluation of human exposure to whole-body
+vibration - Part 1: General requirements (weightings Annex A / ISO 8041; metrics 6.1-6.3;
+comfort Annex C). M. W. Sayers, "On the calculation of international roughness index from
+longitudinal road profile", Transportation Research Record 1501, 1995 (golden car; ASTM E1926).
+See ``shared/reference/ride-standards.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+__all__ = [
+    "COMFORT_REACTIONS",
+    "WEIGHTINGS",
+    "comfort_reaction",
+    "crest_factor",
+    "dynamic_load_coefficient",
+    "international_roughness_index",
+    "lift_off",
+    "running_rms",
+    "vdv",
+    "weighted",
+    "weighted_rms",
+    "weighting_response",
+]
+
+
+@dataclass(frozen=True)
+class _Weighting:
+    f1: float
+    f2: float
+    f3: float | None
+    f4: float | None
+    q4: float | None
+    f5: float | None
+    q5: float | None
+    f6: float | None
+    q6: float | None
+
+
+WEIGHTINGS = {
+    # ISO 2631-1 Table A.2 (analog band-limiting, a-v transition and upward step sections)
+    "Wk": _Weighting(0.4, 100.0, 12.5, 12.5, 0.63, 2.37, 0.91, 3.35, 0.91),  # vertical, seated
+    "Wd": _Weighting(0.4, 100.0, 2.0, 2.0, 0.63, None, None, None, None),  # horizontal
+}
+"""Frequency weightings of ISO 2631-1 by name, with their section parameters [Hz]."""
+
+
+def weighting_response(frequency: np.ndarray | float, kind: str = "Wk") -> np.ndarray:
+    """Complex frequency response of an ISO 2631-1 weighting from its analog definition.
+
+    ``H = H_h H_l H_t H_s`` with ``p = j 2 pi f``, ``w_i = 2 pi f_i``:
+
+    * high-pass ``H_h = 1 / (1 + sqrt2 w1/p + (w1/p)^2)``
+    * low-pass ``H_l = 1 / (1 + sqrt2 p/w2 + (p/w2)^2)``
+    * a-v transition ``H_t = (1 + p/w3) / (1 + p/(Q4 w4) + (p/w4)^2)``
+    * upward step ``H_s = (1 + p/(Q5 w5) + (p/w5)^2) / (1 + p/(Q6 w6) + (p/w6)^2) (w5/w6)^2``
+      (Wk only)
+
+    Parameters
+    ----------
+    frequency : float or ndarray
+        [Hz], >= 0 (at 0 the response is 0: the band limit removes the mean).
+    kind : {"Wk", "Wd"}
+    """
+    if kind not in WEIGHTINGS:
+        raise ValueError(f"weighting {kind!r}: unknown (valid: {', '.join(WEIGHTINGS)})")
+    w = WEIGHTINGS[kind]
+    f = np.asarray(frequency, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = 1j * 2 * np.pi * f
+        w1, w2 = 2 * np.pi * w.f1, 2 * np.pi * w.f2
+        h = 1.0 / (1.0 + math.sqrt(2.0) * w1 / p + (w1 / p) ** 2)
+        h = h / (1.0 + math.sqrt(2.0) * p / w2 + (p / w2) ** 2)
+        w3, w4 = 2 * np.pi * w.f3, 2 * np.pi * w.f4
+        h = h * (1.0 + p / w3) / (1.0 + p / (w.q4 * w4) + (p / w4) ** 2)
+        if w.f5 is not None:
+            w5, w6 = 2 * np.pi * w.f5, 2 * np.pi * w.f6
+            h = h * (1.0 + p / (w.q5 * w5) + (p / w5) ** 2) / (1.0 + p / (w.q6 * w6) + (p / w6) ** 2) * (w5 / w6) ** 2
+    return np.where(f > 0.0, h, 0.0)
+
+
+def _check_signal(name: str, signal: np.ndarray, dt: float) -> np.ndarray:
+    x = np.asarray(signal, dtype=float)
+    if x.ndim != 1 or x.size < 2:
+        raise ValueError(f"{name}: need a 1-D signal of at least 2 samples")
+    if not np.all(np.isfinite(x)):
+        i = int(np.flatnonzero(~np.isfinite(x))[0])
+        raise ValueError(f"{name}[{i}] = {float(x[i])!r} is not finite")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt = {dt!r} s must be finite and > 0")
+    return x
+
+
+def weighted(acceleration: np.ndarray, dt: float, kind: str = "Wk") -> np.ndarray:
+    """Frequency-weighted acceleration, applying the analog weighting exactly in frequency.
+
+    Method: the record is zero-padded to at least twice its length (to a power of two),
+    transformed by a real FFT, multiplied bin by bin by :func:`weighting_response` and
+    transformed back. The magnitude and phase are those of the analog definition at every
+    bin (no discretisation error at any frequency below Nyquist, at 1 kHz sampling far above
+    the 80 Hz of the standard's range); the padding turns the FFT's circular convolution into
+    a linear one up to the weighting's decay (its slowest pole, 0.4 Hz, decays in ~1.5 s: the
+    first seconds of a record see the filter's start-up, as a real instrument would).
+    """
+    x = _check_signal("acceleration", acceleration, dt)
+    n = 1 << int(math.ceil(math.log2(2 * x.size)))
+    spectrum = np.fft.rfft(x, n)
+    spectrum *= weighting_response(np.fft.rfftfreq(n, dt), kind)
+    return np.fft.irfft(spectrum, n)[: x.size]
+
+
+def weighted_rms(acceleration: np.ndarray, dt: float, kind: str = "Wk") -> float:
+    """ISO 2631-1 eq. (1): RMS of the weighted acceleration a_w [m/s^2]."""
+    aw = weighted(acceleration, dt, kind)
+    return float(np.sqrt(np.mean(aw**2)))
+
+
+def running_rms(weighted_acceleration: np.ndarray, dt: float, tau: float = 1.0) -> np.ndarray:
+    """ISO 2631-1 eq. (2), linear integration: ``sqrt(1/tau int_{t-tau}^t a_w^2)`` [m/s^2].
+
+    The first ``tau`` of the record integrates over what exists (divided by tau). Its
+    maximum is the MTVV.
+    """
+    x = _check_signal("weighted_acceleration", weighted_acceleration, dt)
+    if not (math.isfinite(tau) and tau > 0.0):
+        raise ValueError(f"tau = {tau!r} s must be finite and > 0")
+    window = max(1, int(round(tau / dt)))
+    energy = np.concatenate([[0.0], np.cumsum(x**2) * dt])
+    lagged = np.concatenate([np.zeros(window), energy[:-window]])[: energy.size]
+    return np.sqrt(np.maximum(energy[1:] - lagged[1:], 0.0) / tau)
+
+
+def vdv(weighted_acceleration: np.ndarray, dt: float) -> float:
+    """ISO 2631-1 eq. (5): vibration dose value ``(int a_w^4 dt)^(1/4)`` [m/s^1.75]."""
+    x = _check_signal("weighted_acceleration", weighted_acceleration, dt)
+    return float(np.sum(x**4) * dt) ** 0.25
+
+
+def crest_factor(weighted_acceleration: np.ndarray) -> float:
+    """ISO 2631-1 6.2.1: peak of |a_w| over its RMS [-]."""
+    x = np.asarray(weighted_acceleration, dtype=float)
+    rms = float(np.sqrt(np.mean(x**2)))
+    return float(np.abs(x).max() / rms) if rms > 0.0 else math.nan
+
+
+COMFORT_REACTIONS = (
+    (0.315, "not uncomfortable"),
+    (0.63, "a little uncomfortable"),
+    (1.0, "fairly uncomfortable"),
+    (1.6, "uncomfortable"),
+    (2.5, "very uncomfortable"),
+    (math.inf, "extremely uncomfortable"),
+)
+"""ISO 2631-1 Annex C reactions by upper a_w [m/s^2]. The standard's bands overlap
+(0.315-0.63, 0.5-1, 0.8-1.6, 1.25-2.5, > 2); these upper limits are the bands' upper edges."""
+
+
+def comfort_reaction(aw: float) -> str:
+    """Likely reaction to a weighted RMS acceleration (ISO 2631-1 Annex C)."""
+    if not (math.isfinite(aw) and aw >= 0.0):
+        raise ValueError(f"a_w = {aw!r} m/s^2 must be finite and >= 0")
+    for limit, label in COMFORT_REACTIONS:
+        if aw < limit:
+            return label
+    return COMFORT_REACTIONS[-1][1]
+
+
+def dynamic_load_coefficient(tyre_force: np.ndarray, static_force: float) -> float:
+    """DLC = RMS(F_z - F_static) / F_static [-] (ride-standards.md)."""
+    f = np.asarray(tyre_force, dtype=float)
+    if not (math.isfinite(static_force) and static_force > 0.0):
+        raise ValueError(f"static_force = {static_force!r} N must be finite and > 0")
+    return float(np.sqrt(np.mean((f - static_force) ** 2)) / static_force)
+
+
+def lift_off(tyre_force: np.ndarray) -> tuple[float, int]:
+    """Lift-off time fraction [-] and count of lift-offs (F_z = 0, the tyre cannot pull)."""
+    airborne = np.asarray(tyre_force, dtype=float) <= 0.0
+    starts = np.count_nonzero(airborne[1:] & ~airborne[:-1]) + int(airborne[0])
+    return float(np.mean(airborne)), int(starts)
+
+
+# golden car of the IRI (Sayers 1995; ASTM E1926): rates per unit sprung mass
+_GOLDEN = {"k1": 653.0, "k2": 63.3, "c": 6.0, "mu": 0.15}
+_IRI_SPEED = 80.0 / 3.6  # m/s
+_IRI_BASELENGTH = 0.25  # m, slope smoothing
+
+
+def international_roughness_index(distance: np.ndarray, height: np.ndarray) -> float:
+    """IRI of a road profile [m/km]: the golden car at 80 km/h (Sayers 1995, ASTM E1926).
+
+    The profile is smoothed by a 250 mm moving average, its slope drives the golden quarter
+    car (``k_t/m_s = 653``, ``k_s/m_s = 63.3``, ``c_s/m_s = 6``, ``m_u/m_s = 0.15`` [SI per
+    kg]) integrated exactly for a piecewise-constant slope over each sample (matrix
+    exponential, as Sayers' reference algorithm), starting at rest on the slope of the first
+    11 m; IRI is the mean |z_s' - z_u'| over the distance, per unit speed, in m/km.
+    """
+    x = np.asarray(distance, dtype=float)
+    z = _check_signal("height", height, 1.0)
+    if x.shape != z.shape or np.any(np.diff(x) <= 0):
+        raise ValueError("distance must increase strictly and match height")
+    dx = float(np.median(np.diff(x)))
+    if np.any(np.abs(np.diff(x) - dx) > 1e-6 * dx):
+        raise ValueError("IRI needs evenly spaced samples (resample the profile first)")
+    base = max(1, int(round(_IRI_BASELENGTH / dx)))
+    if z.size <= base + 1:
+        raise ValueError(f"profile of {x[-1] - x[0]:g} m is too short for the IRI (needs > {_IRI_BASELENGTH} m)")
+    slope = (z[base:] - z[:-base]) / (base * dx)  # smoothed slope
+    k1, k2, c, mu = _GOLDEN["k1"], _GOLDEN["k2"], _GOLDEN["c"], _GOLDEN["mu"]
+    # state [z_s, z_s', z_u, z_u'] in slope units (profile slope input), time per sample dx / V
+    A = np.array([[0, 1, 0, 0], [-k2, -c, k2, c], [0, 0, 0, 1], [k2 / mu, c / mu, -(k1 + k2) / mu, -c / mu]])
+    B = np.array([0.0, 0.0, 0.0, k1 / mu])
+    dt = dx / _IRI_SPEED
+    M = expm(np.block([[A, B[:, None]], [np.zeros((1, 5))]]) * dt)
+    Ad, Bd = M[:4, :4], M[:4, 4]
+    start = min(slope.size, max(1, int(round(11.0 / dx))))
+    s0 = (z[min(start, z.size - 1)] - z[0]) / (x[min(start, z.size - 1)] - x[0])
+    state = np.array([s0, 0.0, s0, 0.0])
+    total = 0.0
+    for s in slope:
+        state = Ad @ state + Bd * s
+        total += abs(state[0] - state[2])  # relative slope dz_s/dx - dz_u/dx = (z_s' - z_u') / V
+    return float(total / slope.size * 1000.0)
