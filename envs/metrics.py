@@ -25,14 +25,19 @@ __all__ = [
     "WEIGHTINGS",
     "comfort_reaction",
     "crest_factor",
+    "damper_work",
     "dynamic_load_coefficient",
+    "event_metrics",
     "international_roughness_index",
     "lift_off",
+    "ride_summary",
     "running_rms",
+    "settling_time",
     "vdv",
     "weighted",
     "weighted_rms",
     "weighting_response",
+    "working_space",
 ]
 
 
@@ -233,3 +238,88 @@ def international_roughness_index(distance: np.ndarray, height: np.ndarray) -> f
         state = Ad @ state + Bd * s
         total += abs(state[0] - state[2])  # relative slope dz_s/dx - dz_u/dx = (z_s' - z_u') / V
     return float(total / slope.size * 1000.0)
+
+
+def working_space(stroke: np.ndarray, compression_travel: float, rebound_travel: float) -> dict:
+    """Suspension working space: RMS and peak stroke [m] and bump-stop contacts.
+
+    ``stroke`` is the damper position from the static position, extension positive; a
+    contact starts each time it passes ``-compression_travel`` or ``+rebound_travel``.
+    """
+    x = np.asarray(stroke, dtype=float)
+    hits = (x < -compression_travel) | (x > rebound_travel)
+    contacts = int(np.count_nonzero(hits[1:] & ~hits[:-1]) + int(hits[0]))
+    return {"rms_stroke_m": float(np.sqrt(np.mean(x**2))), "peak_compression_m": float(max(-x.min(), 0.0)),
+            "peak_rebound_m": float(max(x.max(), 0.0)), "bump_stop_contacts": contacts}
+
+
+def damper_work(force: np.ndarray, stroke_velocity: np.ndarray, dt: float) -> dict:
+    """Energy the damper takes from the car, ``int F v dt`` [J], its mean power [W], peak forces [N].
+
+    ``force`` is the rod force (tension positive), ``stroke_velocity`` extension positive,
+    so ``F v`` is the power flowing into the damper.
+    """
+    f = np.asarray(force, dtype=float)
+    v = np.asarray(stroke_velocity, dtype=float)
+    energy = float(np.sum(f * v) * dt)
+    return {"damper_energy_J": energy, "damper_mean_power_W": energy / (f.size * dt),
+            "peak_rebound_force_N": float(f.max()), "peak_compression_force_N": float(f.min())}
+
+
+def settling_time(signal: np.ndarray, dt: float, after: float = 0.0, fraction: float = 0.05) -> float:
+    """Time from ``after`` [s] until |signal| stays below ``fraction`` of its peak [s].
+
+    ``inf`` if it never settles within the record.
+    """
+    x = np.abs(np.asarray(signal, dtype=float))
+    start = int(round(after / dt))
+    limit = fraction * x.max()
+    above = np.flatnonzero(x[start:] > limit)
+    if above.size == 0:
+        return 0.0
+    last = above[-1]
+    if last == x.size - start - 1:
+        return math.inf
+    return float((last + 1) * dt)
+
+
+def event_metrics(acceleration: np.ndarray, dt: float, event_end: float = 0.0) -> dict:
+    """Peak and peak-to-peak body acceleration [m/s^2] and the settling time after an event [s]."""
+    a = np.asarray(acceleration, dtype=float)
+    return {"peak_acceleration_m_s2": float(np.abs(a).max()), "peak_to_peak_acceleration_m_s2": float(np.ptp(a)),
+            "settling_time_s": settling_time(a, dt, after=event_end)}
+
+
+def ride_summary(run, vehicle, *, skip: float = 0.0) -> dict:
+    """Every comfort, road-holding, working-space and damper figure of a run (one dict, SI).
+
+    Parameters
+    ----------
+    run : envs.simulator.RunResult
+    vehicle : envs.vehicle.VehicleParameters
+        For the travel to the bump stops.
+    skip : float
+        Seconds at the start left out (the car leaving its static state).
+    """
+    dt = run.dt
+    keep = run.time >= skip
+    aw_signal = weighted(run.body_acceleration, dt, "Wk")[keep]
+    aw = float(np.sqrt(np.mean(aw_signal**2)))
+    mtvv = float(running_rms(aw_signal, dt).max())
+    fraction, count = lift_off(run.tyre_force[keep])
+    out = {
+        "a_w_m_s2": aw,
+        "vdv_m_s1_75": vdv(aw_signal, dt),
+        "mtvv_m_s2": mtvv,
+        "crest_factor": crest_factor(aw_signal),
+        "comfort": comfort_reaction(aw),
+        "rms_body_acceleration_m_s2": float(np.sqrt(np.mean(run.body_acceleration[keep] ** 2))),
+        "dlc": dynamic_load_coefficient(run.tyre_force[keep], run.static_tyre_force),
+        "min_tyre_load_N": float(run.tyre_force[keep].min()),
+        "lift_off_fraction": fraction,
+        "lift_off_count": count,
+    }
+    out.update(working_space(run.stroke[keep], vehicle.suspension.compression_travel,
+                             vehicle.suspension.rebound_travel))
+    out.update(damper_work(run.damper_force[keep], run.stroke_velocity[keep], dt))
+    return out

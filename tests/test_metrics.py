@@ -112,3 +112,51 @@ def test_iri_of_a_sinusoidal_profile(wavelength):
 def test_iri_of_a_flat_road_is_zero():
     x = np.arange(0.0, 100.0, 0.05)
     assert international_roughness_index(x, np.zeros_like(x)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_working_space_and_damper_work_of_known_signals():
+    from envs.metrics import damper_work, working_space
+
+    t = np.linspace(0.0, 1.0, 1001)[:-1]
+    x = 0.05 * np.sin(2 * math.pi * 3 * t)
+    ws = working_space(x, 0.04, 0.04)
+    assert ws["rms_stroke_m"] == pytest.approx(0.05 / math.sqrt(2), rel=1e-6)
+    assert ws["peak_compression_m"] == pytest.approx(0.05, rel=1e-3)
+    assert ws["bump_stop_contacts"] == 6  # 3 periods, each hitting both stops once
+    c, v = 2000.0, 0.05 * 2 * math.pi * 3 * np.cos(2 * math.pi * 3 * t)
+    work = damper_work(c * v, v, 1e-3)
+    # int c v^2 dt over whole periods = c (A w)^2 / 2 x T
+    assert work["damper_energy_J"] == pytest.approx(c * (0.05 * 2 * math.pi * 3) ** 2 / 2, rel=1e-9)
+
+
+def test_settling_time_of_a_decaying_oscillation():
+    from envs.metrics import settling_time
+
+    dt, zeta, fn = 1e-3, 0.1, 2.0
+    t = dt * np.arange(10000)
+    wn = 2 * math.pi * fn
+    a = np.exp(-zeta * wn * t) * np.cos(wn * math.sqrt(1 - zeta**2) * t)
+    # the envelope exp(-zeta wn t) falls to 5 %: t = ln(20) / (zeta wn); the oscillation's last
+    # crossing of the band lies within half a period before it
+    ts = settling_time(a, dt, fraction=0.05)
+    assert math.log(20) / (zeta * wn) - 0.5 / fn <= ts <= math.log(20) / (zeta * wn) + dt
+
+
+def test_ride_summary_rises_with_road_class_and_speed():
+    from envs import QuarterCar, iso8608_road, vehicle_preset
+    from envs.metrics import ride_summary
+
+    car, vehicle = QuarterCar(), vehicle_preset()
+    figures = {}
+    for cls in "BCD":
+        road = iso8608_road(cls, 400.0, seed=7)
+        for speed in (10.0, 25.0):
+            figures[cls, speed] = ride_summary(car.run(road, speed, 12.0), vehicle, skip=2.0)
+    for key, summary in figures.items():
+        assert all(math.isfinite(v) for v in summary.values() if isinstance(v, float)), key
+    for speed in (10.0, 25.0):
+        assert figures["B", speed]["a_w_m_s2"] < figures["C", speed]["a_w_m_s2"] < figures["D", speed]["a_w_m_s2"]
+        assert figures["B", speed]["dlc"] < figures["C", speed]["dlc"] < figures["D", speed]["dlc"]
+    for cls in "BCD":
+        assert figures[cls, 10.0]["a_w_m_s2"] < figures[cls, 25.0]["a_w_m_s2"]
+        assert figures[cls, 10.0]["dlc"] < figures[cls, 25.0]["dlc"]
