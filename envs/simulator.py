@@ -27,18 +27,41 @@ applied over ``[t_n, t_n + h]``.
 from __future__ import annotations
 
 import math
+import numbers
+from array import array
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from damper import Damper, DynamicDamper
+from damper._kernels import O_PR
 from damper.models import _Hydraulic
 
 from .roads import RoadProfile
 from .vehicle import GRAVITY, SUSPENSION_LENGTH, VehicleParameters, build_model, static_layout, vehicle_preset
 
 __all__ = ["QuarterCar", "RunResult"]
+
+
+class _LeftModel(Exception):
+    """The state left what the model describes (raised inside the loop, re-raised with where)."""
+
+
+def _real(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} = {value!r} must be a real number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} = {value!r} must be finite")
+    return value
+
+
+def _positive_real(name: str, value) -> float:
+    value = _real(name, value)
+    if value <= 0.0:
+        raise ValueError(f"{name} = {value!r} must be > 0")
+    return value
 
 
 @dataclass
@@ -117,13 +140,18 @@ class QuarterCar:
     def __init__(self, vehicle: VehicleParameters | None = None, damper: Damper | None = None) -> None:
         self.vehicle = vehicle_preset() if vehicle is None else vehicle
         self.damper = DynamicDamper() if damper is None else damper
+        if not isinstance(self.damper, Damper):
+            raise TypeError(f"damper must be a damper model (e.g. damper.DynamicDamper()), got {self.damper!r}")
         if isinstance(self.damper, _Hydraulic):
+            # the stop must be in its stiff stage before the damper reaches its end
             half = 0.5 * self.damper.params.geometry.stroke
-            s = self.vehicle.suspension
+            s, stops = self.vehicle.suspension, self.vehicle.bump_stops
             for key, travel in (("compression_travel", s.compression_travel), ("rebound_travel", s.rebound_travel)):
-                if travel >= half:
-                    raise ValueError(f"vehicle suspension.{key} = {travel!r} m reaches the damper's end of travel "
-                                     f"(stroke/2 = {half!r} m) before its bump stop")
+                if travel + 2.0 * stops.progressive_after > half:
+                    raise ValueError(
+                        f"vehicle suspension.{key} = {travel!r} m plus twice bump_stops.progressive_after = "
+                        f"{stops.progressive_after!r} m exceeds the damper's half stroke {half!r} m: the damper "
+                        "would reach its end before the bump stop stiffens")
         self.damper.reset()
         self._static_damper_force = float(self.damper.force)
         self.model = build_model(self.vehicle, self._static_damper_force)
@@ -149,10 +177,10 @@ class QuarterCar:
         """Static tyre load (m_s + m_u) g [N]."""
         return (self.vehicle.masses.sprung + self.vehicle.masses.unsprung) * GRAVITY
 
-    def reset(self) -> None:
-        """Static equilibrium on a flat road at rest."""
+    def reset(self, command: float = 0.0) -> None:
+        """Static equilibrium on a flat road at rest, the semi-active valve settled at ``command``."""
         mujoco.mj_resetData(self.model, self.data)
-        self.damper.reset()
+        self.damper.reset(0.0, 0.0, command)
         self.data.ctrl[self._a_damper] = -self.damper.force
         mujoco.mj_forward(self.model, self.data)
 
@@ -191,6 +219,11 @@ class QuarterCar:
     ) -> RunResult:
         """Drive over ``road`` at ``speed`` for ``duration`` from static equilibrium.
 
+        The car starts at rest in equilibrium on the road's height at the start point: road
+        heights in the result are relative to it. With the RK4 integrator the road is set to
+        its height at mid-step (the integrator's stages span the step); with semi-implicit
+        Euler to its height at the step's start, where Euler evaluates its forces.
+
         Parameters
         ----------
         road : RoadProfile
@@ -199,36 +232,44 @@ class QuarterCar:
         duration : float
             [s], > 0; the road must be long enough (``speed * duration`` from ``start``).
         command : float or array_like
-            Semi-active command in [0, 1], one value or one per physics step.
+            Semi-active command in [0, 1], one value or one per physics step; the valve
+            starts settled at the first value.
         start : float, optional
             Distance on the road where the tyre starts [m] (default: the road's start).
         record_pressures : bool
-            Record the hydraulic damper's chamber pressures (costs about 10 % of the run).
+            Record the hydraulic damper's chamber pressures.
 
         Raises
         ------
         ValueError
-            For a non-positive or non-finite speed or duration, a road that is too short,
-            a command outside [0, 1] or of the wrong length.
+            For a non-positive or non-finite speed, duration or start, a road that is too
+            short, a command outside [0, 1] or of the wrong length, and when the car leaves
+            its model: the suspension bottoming out through a bump stop beyond the damper's
+            travel, or the tyre compressed beyond its radius (the message gives the time and
+            the distance on the road).
         """
         if not isinstance(road, RoadProfile):
             raise TypeError(f"road must be a RoadProfile (see envs.roads), got {type(road).__name__}")
-        for name, value in (("speed", speed), ("duration", duration)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} = {value!r} must be finite and > 0")
+        speed, duration = _positive_real("speed", speed), _positive_real("duration", duration)
         h = self.timestep
         n = int(round(duration / h))
         if n < 2:
             raise ValueError(f"duration = {duration!r} s is shorter than two physics steps of {h!r} s")
+        if n > 50_000_000:
+            raise ValueError(f"duration = {duration!r} s is {n:.3g} physics steps: more than 5e7 in one run")
         t = h * np.arange(n)
-        x0 = road.distance[0] if start is None else float(start)
-        need = x0 + speed * t[-1] + speed * h
-        if need > road.distance[-1] + 1e-9 or x0 < road.distance[0]:
-            raise ValueError(f"road '{road.name}' ends at {road.distance[-1]:g} m; {duration:g} s at {speed:g} m/s "
-                             f"from {x0:g} m needs {need:g} m")
-        zr = road.height_at(x0 + speed * t)
-        zr_next = road.height_at(x0 + speed * (t + h))
-        vr = (zr_next - zr) / h  # the road's mean rate over each step
+        x0 = float(road.distance[0]) if start is None else _real("start", start)
+        need = x0 + speed * (t[-1] + h)
+        if not (road.distance[0] <= x0 and need <= road.distance[-1] + 1e-9):
+            raise ValueError(f"road '{road.name}' covers {road.distance[0]:g} ... {road.distance[-1]:g} m; "
+                             f"{duration:g} s at {speed:g} m/s from {x0:g} m needs up to {need:g} m")
+        rk4 = self.vehicle.simulation.integrator == "RK4"
+        level = float(road.height_at(x0))
+        zr = road.height_at(x0 + speed * t) - level
+        # the tyre damping force is held over the step like the damper's: it pairs the road's
+        # mean rate over the step with the wheel velocity predicted at mid-step
+        vr = (road.height_at(x0 + speed * (t + h)) - level - zr) / h
+        z_mocap = road.height_at(x0 + speed * (t + 0.5 * h)) - level if rk4 else zr
         commands = np.broadcast_to(np.asarray(command, dtype=float), (n,)) if np.ndim(command) == 0 else \
             np.asarray(command, dtype=float)
         if commands.shape != (n,):
@@ -236,68 +277,90 @@ class QuarterCar:
         if not np.all((commands >= 0.0) & (commands <= 1.0)):
             bad = int(np.flatnonzero(~((commands >= 0.0) & (commands <= 1.0)))[0])
             raise ValueError(f"command[{bad}] = {float(commands[bad])!r} must be in [0, 1]")
-        self.reset()
+        self.reset(float(commands[0]))
         m, d = self.model, self.data
-        hydraulic = record_pressures and isinstance(self.damper, _Hydraulic)
-        qpos, qvel, qacc, ctrl, mocap = d.qpos, d.qvel, d.qacc, d.ctrl, d.mocap_pos
-        jb, jw, ib, iw, ad, at = self._jb, self._jw, self._vb, self._vw, self._a_damper, self._a_tyre
-        mocap_row = mocap[self._mocap]
-        k_t, c_t = self.vehicle.tyre.rate, self.vehicle.tyre.damping
-        free_gap = self.vehicle.tyre.radius - self.layout.hub_height  # tyre compression = gap + z_r - z_w
-        step_damper = self.damper.step
+        hydraulic = isinstance(self.damper, _Hydraulic)
+        record_p = record_pressures and hydraulic
+        qpos, qvel, qacc, ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
+        jb, jw, ib, iw = int(self._jb), int(self._jw), int(self._vb), int(self._vw)
+        ad, at = self._a_damper, self._a_tyre
+        mocap_row = d.mocap_pos[self._mocap]
+        k_t, c_t, radius = self.vehicle.tyre.rate, self.vehicle.tyre.damping, self.vehicle.tyre.radius
+        free_gap = radius - self.layout.hub_height  # tyre compression = gap + z_r - z_w
         mj_step = mujoco.mj_step
-        zr_list, vr_list, u_list = zr.tolist(), vr.tolist(), commands.tolist()
         force = self.damper.force
-        # the hot loop: Python floats and list appends only; arrays are built once at the end
-        states, accels, forces, pressures = [], [], [], []
-        add_state, add_accel, add_force = states.append, accels.append, forces.append
-        add_pressure = pressures.append
-        S = self.damper._S if hydraulic else None
-        from damper._kernels import O_PC, O_PE, O_PR
-
+        # the damper's compiled step on its buffer when it has one: no wrapper per step
+        if hydraulic:
+            kernel, buf = self.damper._step, self.damper._buf
+        else:
+            kernel, buf = None, None
+        step_damper = self.damper.step
+        # the hot loop: Python floats, array('d') logs; numpy arrays are built once at the end
+        log = array("d")
+        log_p = array("d")
+        extend, extend_p = log.extend, log_p.extend
+        S = self.damper._S if record_p else None
+        p0 = O_PR
         a_rel = 0.0
+        a_wheel = 0.0
         half = 0.5 * h
-        for i in range(n):
-            zb, zw = qpos[jb], qpos[jw]
-            vb, vw = qvel[ib], qvel[iw]
-            x = zb - zw
-            v = vb - vw
-            if i:
-                # the force is held over the step: sample the damper at the step's middle,
-                # predicted with the last acceleration (second-order coupling)
-                v_mid = v + half * a_rel
-                force = step_damper(x + half * v_mid, v_mid, h, u_list[i])
-            ctrl[ad] = -force
-            z_road = zr_list[i]
-            compression = free_gap + z_road - zw
-            if compression > 0.0:
-                spring = k_t * compression
-                damping = c_t * (vr_list[i] - vw)
-                if damping < -spring:  # the tyre never pulls
-                    damping = -spring
-                ctrl[at] = damping
-                tyre = spring + damping
-            else:
-                ctrl[at] = 0.0
-                tyre = 0.0
-            mocap_row[2] = z_road
-            mj_step(m, d)
-            ab, aw = qacc[ib], qacc[iw]
-            a_rel = ab - aw
-            add_state((zb, zw, vb, vw))
-            add_accel((ab, aw))
-            add_force((x, v, force, tyre))
-            if hydraulic:
-                add_pressure((S[O_PR], S[O_PC], S[O_PE]))
-        st = np.array(states)
-        ac = np.array(accels)
-        fo = np.array(forces)
-        pr = np.array(pressures) if hydraulic else None
+        i = 0
+        try:
+            for z_road, z_set, v_road, u in zip(zr.tolist(), z_mocap.tolist(), vr.tolist(), commands.tolist()):
+                q = qpos.tolist()
+                qd = qvel.tolist()
+                zb, zw, vb, vw = q[jb], q[jw], qd[ib], qd[iw]
+                x = zb - zw
+                v = vb - vw
+                if i:
+                    # the force is held over the step: sample the damper at the step's middle,
+                    # predicted with the last stroke acceleration (second-order coupling)
+                    v_mid = v + half * a_rel
+                    x_mid = x + half * v_mid
+                    if kernel is not None:
+                        force = kernel(buf, x_mid, v_mid, h, u)
+                        if force != force:
+                            force = step_damper(x_mid, v_mid, h, u)  # raises with the reason
+                    else:
+                        force = step_damper(x_mid, v_mid, h, u)
+                ctrl[ad] = -force
+                compression = free_gap + z_road - zw
+                if compression > 0.0:
+                    if compression >= radius:
+                        raise _LeftModel(f"the tyre is compressed by {compression:.3g} m, beyond its radius "
+                                         f"{radius:g} m: the wheel went through the road")
+                    spring = k_t * compression
+                    damping = c_t * (v_road - vw - half * a_wheel)
+                    if damping < -spring:  # the tyre never pulls
+                        damping = -spring
+                    ctrl[at] = damping
+                    tyre = spring + damping
+                else:
+                    ctrl[at] = 0.0
+                    tyre = 0.0
+                mocap_row[2] = z_set
+                mj_step(m, d)
+                acc = qacc.tolist()
+                ab, aw = acc[ib], acc[iw]
+                a_rel = ab - aw
+                a_wheel = aw
+                extend((zb, zw, vb, vw, ab, aw, x, v, force, tyre))
+                if record_p:
+                    extend_p(S[p0:p0 + 3].tolist())
+                i += 1
+        except (_LeftModel, ValueError) as exc:
+            where = f"at t = {i * h:.4g} s, {x0 + speed * i * h:.4g} m along road '{road.name}'"
+            if isinstance(exc, _LeftModel):
+                raise ValueError(f"{exc} {where}") from None
+            raise ValueError(f"{exc} {where} (stroke {x:.4g} m: the suspension bottomed out through its "
+                             "bump stop beyond the damper's travel)") from None
+        rec = np.frombuffer(log, dtype=float).reshape(n, 10)
+        pr = np.frombuffer(log_p, dtype=float).reshape(n, 3) if record_p else None
         return RunResult(
-            time=t, road_height=zr, road_velocity=vr, body_position=st[:, 0], body_velocity=st[:, 2],
-            body_acceleration=ac[:, 0], wheel_position=st[:, 1], wheel_velocity=st[:, 3],
-            wheel_acceleration=ac[:, 1], stroke=fo[:, 0], stroke_velocity=fo[:, 1], damper_force=fo[:, 2],
-            tyre_force=fo[:, 3], contact=fo[:, 3] > 0.0, command=np.array(commands),
+            time=t, road_height=zr, road_velocity=vr, body_position=rec[:, 0], body_velocity=rec[:, 2],
+            body_acceleration=rec[:, 4], wheel_position=rec[:, 1], wheel_velocity=rec[:, 3],
+            wheel_acceleration=rec[:, 5], stroke=rec[:, 6], stroke_velocity=rec[:, 7], damper_force=rec[:, 8],
+            tyre_force=rec[:, 9], contact=rec[:, 9] > 0.0, command=np.array(commands),
             pressures={} if pr is None else {"rebound": pr[:, 0], "compression": pr[:, 1], "reserve": pr[:, 2]},
             speed=float(speed), static_tyre_force=self.static_tyre_force, road_name=road.name,
         )

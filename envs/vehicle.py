@@ -218,6 +218,12 @@ def build_model(vehicle: VehicleParameters, damper_static_force: float = 0.0) ->
     damper_static_force : float
         The damper's rod force at rest at mid-stroke [N], tension positive (the gas force).
     """
+    if not isinstance(vehicle, VehicleParameters):
+        raise TypeError(f"vehicle must be a VehicleParameters (see envs.load_vehicle), got {type(vehicle).__name__}")
+    import dataclasses
+
+    # parameter sets built in code get the same checks as files
+    vehicle = _from_dict(dataclasses.asdict(vehicle), f"vehicle '{vehicle.name}'")
     spec = mujoco.MjSpec.from_file(str(model_path("quarter_car.xml")))
     layout = static_layout(vehicle, damper_static_force)
     spec.option.timestep = vehicle.simulation.timestep

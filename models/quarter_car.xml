@@ -16,10 +16,12 @@
                  while the tyre is in contact (MuJoCo has no contact-only damping).
   Gravity acts in -z.
 
-  The numbers below are the passenger-car preset; envs/vehicle.py rewrites masses, rates,
-  travel and timestep from a TOML preset through mujoco.MjSpec and places the bodies at
-  static equilibrium. The file also loads as it is: mujoco.MjModel.from_xml_path and
-  `python -m mujoco.viewer --mjcf=models/quarter_car.xml` (gravity only, no damper).
+  The numbers below are the passenger-car preset's, with the bodies at static equilibrium
+  without a damper; envs/vehicle.py rewrites masses, rates, travel and timestep from a TOML
+  preset through mujoco.MjSpec and places the bodies at equilibrium with the damper's gas
+  force. The file loads as it is (mujoco.MjModel.from_xml_path) and opens in the viewer,
+  `python -m mujoco.viewer --mjcf=models/quarter_car.xml`, where it rests undamped; the
+  preset-built model with its damper opens with `mujoco.viewer.launch(QuarterCar().model)`.
 -->
 <mujoco model="quarter_car">
   <compiler angle="radian" inertiafromgeom="false"/>
@@ -39,17 +41,17 @@
       <site name="road_contact" pos="0 0 0" size="0.01"/>
     </body>
 
-    <body name="wheel" pos="0 0 0.2951">
+    <body name="wheel" pos="0 0 0.2988325">
       <joint name="wheel_z" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="40" diaginertia="1 1 1"/>
-      <geom name="wheel_tyre" type="cylinder" size="0.3 0.1" euler="1.5708 0 0" rgba="0.1 0.1 0.1 1"
+      <geom name="wheel_tyre" type="cylinder" size="0.316 0.1" euler="1.5708 0 0" rgba="0.1 0.1 0.1 1"
             contype="0" conaffinity="0"/>
       <site name="wheel_hub" pos="0 0 0" size="0.02"/>
     </body>
 
-    <body name="body" pos="0 0 0.6951">
+    <body name="body" pos="0 0 0.6988325">
       <joint name="body_z" type="slide" axis="0 0 1"/>
-      <inertial pos="0 0 0" mass="350" diaginertia="10 10 10"/>
+      <inertial pos="0 0 0" mass="310" diaginertia="10 10 10"/>
       <geom name="body_shell" type="box" size="0.5 0.35 0.1" pos="0 0 0.1" rgba="0.2 0.4 0.8 1"
             contype="0" conaffinity="0"/>
       <site name="body_mount" pos="0 0 0" size="0.02"/>
@@ -57,27 +59,27 @@
   </worldbody>
 
   <tendon>
-    <spatial name="suspension" stiffness="20000" springlength="0.5693" width="0.01" rgba="0.8 0.6 0.1 1">
+    <spatial name="suspension" stiffness="18000" springlength="0.56895" width="0.01" rgba="0.8 0.6 0.1 1">
       <site site="wheel_hub"/>
       <site site="body_mount"/>
     </spatial>
-    <spatial name="tyre" stiffness="200000" springlength="0.3 100" width="0.005">
+    <spatial name="tyre" stiffness="200000" springlength="0.316 100" width="0.005">
       <site site="road_contact"/>
       <site site="wheel_hub"/>
     </spatial>
-    <spatial name="compression_stop" stiffness="50000" springlength="0.36 100">
+    <spatial name="compression_stop" stiffness="50000" springlength="0.34 100">
       <site site="wheel_hub"/>
       <site site="body_mount"/>
     </spatial>
-    <spatial name="compression_stop_progressive" stiffness="1000000" springlength="0.35 100">
+    <spatial name="compression_stop_progressive" stiffness="3000000" springlength="0.33 100">
       <site site="wheel_hub"/>
       <site site="body_mount"/>
     </spatial>
-    <spatial name="rebound_stop" stiffness="50000" springlength="0 0.44">
+    <spatial name="rebound_stop" stiffness="50000" springlength="0 0.455">
       <site site="wheel_hub"/>
       <site site="body_mount"/>
     </spatial>
-    <spatial name="rebound_stop_progressive" stiffness="1000000" springlength="0 0.45">
+    <spatial name="rebound_stop_progressive" stiffness="3000000" springlength="0 0.465">
       <site site="wheel_hub"/>
       <site site="body_mount"/>
     </spatial>

@@ -112,8 +112,8 @@ def test_cli_bad_parameter_file_is_one_line(tmp_path, capsys):
 
 
 def test_cli_amplitude_beyond_travel_and_unwritable_out(tmp_path, capsys):
-    assert main(["dyno", "--amplitudes", "70", "--out", str(tmp_path / "o")]) == 2
-    assert "--amplitudes: 70 mm exceeds half the stroke of damper 'passenger_car', 60 mm" in capsys.readouterr().err
+    assert main(["dyno", "--amplitudes", "90", "--out", str(tmp_path / "o")]) == 2
+    assert "--amplitudes: 90 mm exceeds half the stroke of damper 'passenger_car', 80 mm" in capsys.readouterr().err
     blocker = tmp_path / "file"
     blocker.write_text("")
     assert main(["dyno", "--out", str(blocker / "sub")]) == 2

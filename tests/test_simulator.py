@@ -213,18 +213,31 @@ def test_measured_profile_csv(tmp_path):
 
 
 def test_bad_vehicle_file_names_file_field_and_value(tmp_path):
-    bad = tmp_path / "car.toml"
-    text = (model_path("quarter_car.xml").parent.parent / "envs" / "presets" / "passenger_car.toml")
     from importlib import resources
 
+    from envs.vehicle import VehicleParameters
+
+    bad = tmp_path / "car.toml"
     base = (resources.files("envs") / "presets" / "passenger_car.toml").read_text()
-    bad.write_text(base.replace("sprung = 350.0", "sprung = -350.0").replace('integrator = "Euler"',
+    bad.write_text(base.replace("sprung = 310.0", "sprung = -310.0").replace('integrator = "Euler"',
                                                                             'integrator = "Verlet"'))
     with pytest.raises(ParameterError) as err:
         load_vehicle(bad)
-    assert str(bad) in str(err.value) and "masses.sprung = -350.0" in str(err.value)
+    assert str(bad) in str(err.value) and "masses.sprung = -310.0" in str(err.value)
     assert "simulation.integrator = 'Verlet'" in str(err.value)
-    assert text.name == "passenger_car.toml"
+    bad.write_text(base.replace("[tyre]", "[tyre]\nwidth = 0.2"))
+    with pytest.raises(ParameterError, match="unknown key 'width'"):
+        load_vehicle(bad)
+    with pytest.raises(ParameterError, match="passenger_car"):
+        vehicle_preset("lorry")
+    # a parameter set built in code gets the same checks
+    import dataclasses
+
+    v = vehicle_preset()
+    broken = dataclasses.replace(v, suspension=dataclasses.replace(v.suspension, spring_rate=-1.0))
+    with pytest.raises(ParameterError, match="suspension.spring_rate = -1.0"):
+        QuarterCar(broken, LinearDamper(1000.0))
+    assert isinstance(v, VehicleParameters)
 
 
 def test_model_file_loads_and_every_element_is_named():
