@@ -70,10 +70,20 @@ class RoadProfile:
             raise ValueError(f"road '{self.name}': height[{bad[0]}] = {float(h[bad[0]])!r} at distance "
                              f"{float(d[bad[0]])!r} m "
                              "is not finite")
-        if not np.all(np.isfinite(d)) or np.any(np.diff(d) <= 0):
-            i = int(np.flatnonzero(~(np.diff(d) > 0))[0]) if np.any(~(np.diff(d) > 0)) else 0
+        bad = np.flatnonzero(~np.isfinite(d))
+        if bad.size:
+            raise ValueError(f"road '{self.name}': distance[{bad[0]}] = {float(d[bad[0]])!r} is not finite")
+        steps = np.diff(d)
+        if np.any(steps <= 0):
+            i = int(np.flatnonzero(steps <= 0)[0])
             raise ValueError(f"road '{self.name}': distance must increase strictly (distance[{i}] = {float(d[i])!r}, "
                              f"distance[{i + 1}] = {float(d[i + 1])!r})")
+        spacing = (d[-1] - d[0]) / (d.size - 1)
+        if np.any(np.abs(steps - spacing) > 1e-6 * spacing + 1e-12):
+            i = int(np.argmax(np.abs(steps - spacing)))
+            raise ValueError(f"road '{self.name}': samples must be evenly spaced ({spacing:.6g} m on average, "
+                             f"{float(steps[i]):.6g} m after distance {float(d[i])!r}); resample it "
+                             "(load_profile_csv does)")
         object.__setattr__(self, "distance", d)
         object.__setattr__(self, "height", h)
 
@@ -85,6 +95,8 @@ class RoadProfile:
     def height_at(self, x: np.ndarray | float) -> np.ndarray:
         """Linear interpolation of the height at distances ``x`` [m] (must lie on the road)."""
         x = np.asarray(x, dtype=float)
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"road '{self.name}': a distance asked for is not finite")
         if np.any(x < self.distance[0] - 1e-9) or np.any(x > self.distance[-1] + 1e-9):
             raise ValueError(f"road '{self.name}' covers {self.distance[0]:g} ... {self.distance[-1]:g} m; "
                              f"asked for {x.min():g} ... {x.max():g} m (a longer road or a shorter run)")
@@ -109,8 +121,10 @@ def _check_positive(name: str, value: float) -> float:
 
 
 def _gd_n0(road_class: str | None, gd_n0: float | None) -> float:
-    if (road_class is None) == (gd_n0 is None):
-        raise ValueError("give either road_class (A-H) or gd_n0 [m^3], not both or neither")
+    if road_class is not None and gd_n0 is not None:
+        raise ValueError(f"give either road_class ({road_class!r}) or gd_n0 ({gd_n0!r} m^3), not both")
+    if road_class is None and gd_n0 is None:
+        road_class = "C"
     if road_class is not None:
         key = str(road_class).upper()
         if key not in ISO8608_CLASSES:
@@ -138,7 +152,7 @@ def band_rms(gd_n0: float, band: tuple[float, float], waviness: float = 2.0) -> 
 
 
 def iso8608_road(
-    road_class: str | None = "C",
+    road_class: str | None = None,
     length: float = 1000.0,
     *,
     gd_n0: float | None = None,
@@ -158,8 +172,9 @@ def iso8608_road(
 
     Parameters
     ----------
-    road_class : {"A", ..., "H"} or None
-        ISO 8608 class (its geometric-mean ``G_d(n0)``); None to give ``gd_n0``.
+    road_class : {"A", ..., "H"}, optional
+        ISO 8608 class (its geometric-mean ``G_d(n0)``); class C if neither it nor ``gd_n0``
+        is given.
     length : float
         Road length [m].
     gd_n0 : float, optional
@@ -175,8 +190,20 @@ def iso8608_road(
         Seed of ``numpy.random.default_rng``; the same seed gives the same road bit for bit.
     """
     gd = _gd_n0(road_class, gd_n0)
+    if road_class is None and gd_n0 is None:
+        road_class = "C"
     length = _check_positive("length", length)
     dx = _check_positive("dx", dx)
+    if length < 2 * dx:
+        raise ValueError(f"length = {length!r} m must cover at least two samples of dx = {dx!r} m")
+    if length / dx > 5e7:
+        raise ValueError(f"length / dx = {length / dx:.3g} samples: more than 5e7")
+    if not (math.isfinite(waviness) and 0.5 <= waviness <= 4.0):
+        raise ValueError(f"waviness = {waviness!r} must be in [0.5, 4] (ISO 8608: 2)")
+    if isinstance(band, (str, bytes)) or not hasattr(band, "__len__") or len(band) != 2:
+        raise ValueError(f"band = {band!r} must be a pair (n1, n2) [cycles/m]")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+        raise ValueError(f"seed = {seed!r} must be an integer or None")
     n1, n2 = (_check_positive("band[0]", band[0]), _check_positive("band[1]", band[1]))
     if not n1 < n2:
         raise ValueError(f"band = {band!r}: the lower edge must be below the upper one")
@@ -195,7 +222,8 @@ def iso8608_road(
     spectrum = 0.5 * n_samples * amplitude * np.exp(1j * phases)
     height = np.fft.irfft(spectrum, n=n_samples)
     count = int(math.floor(length / dx + 1e-9)) + 1
-    label = f"ISO 8608 class {road_class.upper()}" if road_class is not None else f"ISO 8608 G_d(n0)={gd:.3g} m^3"
+    label = f"ISO 8608 class {str(road_class).upper()}" if road_class is not None else \
+        f"ISO 8608 G_d(n0)={gd:.3g} m^3"
     return RoadProfile(distance=dx * np.arange(count), height=height[:count], name=f"{label}, seed {seed}")
 
 
@@ -234,6 +262,10 @@ class RoadEvent:
         if not math.isfinite(self.height):
             raise ValueError(f"{self.kind}: height = {self.height!r} m must be finite")
         _check_positive(f"{self.kind}: length", self.length)
+        if self.kind == "pothole" and not self.height < 0.0:
+            raise ValueError(f"pothole: height = {self.height!r} m must be negative (its depth below the road)")
+        if self.kind != "pothole" and self.kind != "step" and not self.height > 0.0:
+            raise ValueError(f"{self.kind}: height = {self.height!r} m must be positive (use a pothole for a dip)")
 
     def shape(self, s: np.ndarray) -> np.ndarray:
         """Height [m] at local positions ``s`` [m]; zero before, the end level after."""
@@ -261,7 +293,8 @@ EVENTS = {
     "half_sine": (0.05, 0.5, "a 50 mm bump over 0.5 m"),
     "one_minus_cos": (0.05, 1.0, "a 50 mm smooth bump over 1 m"),
     "speed_hump": (0.075, 3.7, "traffic-calming hump, 75-100 mm over 3.7-6.7 m (guidelines)"),
-    "step": (0.1, 0.02, "a 100 mm kerb (negative height: a step down) with a 20 mm ramp"),
+    "step": (0.1, 0.2, "a 100 mm kerb (negative: a step down); the 0.2 m ramp is the path of a 0.316 m "
+             "rigid wheel over its edge, sqrt(r^2 - (r - h)^2) = 0.23 m, as a half-cosine"),
     "pothole": (-0.05, 0.5, "a 50 mm deep, 0.5 m long pothole"),
     "cleat": (0.02, 0.05, "a 20 mm, 50 mm long cleat (short sharp bump)"),
 }
@@ -304,8 +337,13 @@ def event_road(
     z = np.zeros(count) if base is None else base.height_at(base.distance[0] + x)
     names = []
     for position, event in events:
-        if not (math.isfinite(position) and 0.0 <= position <= length):
-            raise ValueError(f"event {event.kind} at {position!r} m: must be within the road (0 ... {length:g} m)")
+        end = position + (0.0 if event.kind == "step" else event.length)
+        if not (math.isfinite(position) and 0.0 <= position and end <= length):
+            raise ValueError(f"event {event.kind} at {position!r} m (length {event.length:g} m): must lie within "
+                             f"the road (0 ... {length:g} m)")
+        if dx > event.length / 4.0:
+            raise ValueError(f"event {event.kind} of length {event.length:g} m: dx = {dx!r} m resolves it with "
+                             "fewer than 4 samples (use a smaller dx)")
         z = z + event.shape(x - position)
         names.append(f"{event.kind} {1e3 * event.height:g} mm x {event.length:g} m at {position:g} m")
     return RoadProfile(distance=x, height=z, name=("; ".join(names) or "flat") + ("" if base is None else
@@ -328,6 +366,8 @@ def load_profile_csv(path: str | Path, *, dx: float | None = None, min_length: f
     """
     path = Path(path)
     rows = []
+    if min_length is not None and not (math.isfinite(min_length) and min_length >= 0.0):
+        raise ValueError(f"min_length = {min_length!r} m must be finite and >= 0")
     try:
         with open(path, newline="", encoding="utf-8") as fh:
             for number, row in enumerate(csv.reader(fh), start=1):
@@ -342,10 +382,14 @@ def load_profile_csv(path: str | Path, *, dx: float | None = None, min_length: f
                         raise ValueError(f"{path}, row {number}: {row[:2]!r} are not numbers") from None
     except OSError as exc:
         raise ValueError(f"{path}: cannot read road profile ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     if len(rows) < 2:
         raise ValueError(f"{path}: fewer than two data rows")
     data = np.array(rows)
     d, h = data[:, 0], data[:, 1]
+    for i in np.flatnonzero(~np.isfinite(d))[:1]:
+        raise ValueError(f"{path}, data row {i + 1}: distance = {float(d[i])!r} is not finite")
     for i in np.flatnonzero(~np.isfinite(h))[:1]:
         raise ValueError(f"{path}, data row {i + 1}: height = {float(h[i])!r} is not finite")
     steps = np.diff(d)
@@ -353,6 +397,12 @@ def load_profile_csv(path: str | Path, *, dx: float | None = None, min_length: f
         raise ValueError(f"{path}, data row {i + 2}: distance {float(d[i + 1])!r} m does not increase "
                          f"(previous {float(d[i])!r} m)")
     spacing = float(np.median(steps)) if dx is None else _check_positive("dx", dx)
+    if (d[-1] - d[0]) / spacing > 5e7:
+        raise ValueError(f"{path}: dx = {spacing!r} m would resample {d[-1] - d[0]:g} m into more than 5e7 samples")
+    gap = int(np.argmax(steps))
+    if steps[gap] > 20.0 * float(np.median(steps)):
+        raise ValueError(f"{path}, data row {gap + 2}: a gap of {float(steps[gap]):g} m in the profile (median "
+                         f"spacing {float(np.median(steps)):g} m); fill or cut it")
     if min_length is not None and d[-1] - d[0] < min_length:
         raise ValueError(f"{path}: covers {d[-1] - d[0]:g} m, the run needs {min_length:g} m")
     x = d[0] + spacing * np.arange(int(math.floor((d[-1] - d[0]) / spacing + 1e-9)) + 1)
@@ -363,14 +413,17 @@ def envelope(profile: RoadProfile, contact_length: float = 0.2) -> RoadProfile:
     """Tyre enveloping: the moving average of the height over the contact length [m].
 
     A point contact overstates short waves; averaging over the contact patch (0.1-0.25 m) is
-    the usual first-order tyre filter (ride-standards.md).
+    the usual first-order tyre filter (ride-standards.md). The window is the odd number of
+    samples nearest the contact length, centred (no shift); the ends repeat the edge height.
     """
     contact_length = _check_positive("contact_length", contact_length)
     dx = float(profile.distance[1] - profile.distance[0])
-    width = max(1, int(round(contact_length / dx)))
-    if width == 1:
-        return profile
+    width = int(round(contact_length / dx))
+    width += 1 - width % 2  # odd: the average is centred, no shift of the profile
+    if width < 3:
+        raise ValueError(f"contact_length = {contact_length!r} m is under 2 samples of the road's {dx:g} m spacing: "
+                         "resample the road finer to envelope it")
     kernel = np.ones(width) / width
-    padded = np.pad(profile.height, (width // 2, width - 1 - width // 2), mode="edge")
+    padded = np.pad(profile.height, (width // 2, width // 2), mode="edge")
     return RoadProfile(distance=profile.distance, height=np.convolve(padded, kernel, mode="valid"),
                        name=f"{profile.name}, enveloped over {contact_length:g} m")

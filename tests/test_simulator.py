@@ -156,13 +156,13 @@ def test_iso8608_psd_and_rms():
 
     from envs.roads import ISO8608_CLASSES, band_rms, iso8608_psd
 
-    band = (0.02, 5.0)
-    road = iso8608_road("C", 5000.0, dx=0.05, band=band, seed=5)
-    # Welch one-sided PSD in cycles/m: segments of 200 m resolve 0.005 cycles/m
-    n, psd = welch(road.height, fs=1 / 0.05, nperseg=4096)
+    band = (0.01, 10.0)  # the default band, its top at the 0.05 m grid's Nyquist
+    road = iso8608_road("C", 10000.0, dx=0.05, band=band, seed=5)
+    # Welch one-sided PSD in cycles/m: segments of 1638 m resolve 0.0006 cycles/m
+    n, psd = welch(road.height, fs=1 / 0.05, nperseg=32768)
     gd = ISO8608_CLASSES["C"]
-    for lo in 0.04 * 2.0 ** np.arange(6):  # octaves 0.04-0.08 ... 1.28-2.56 cycles/m
-        sel = (n >= lo) & (n < 2 * lo)
+    for lo in 0.01 * 2.0 ** np.arange(9):  # every octave of the band: 0.01-0.02 ... 2.56-5.12, and up
+        sel = (n >= lo) & (n < min(2 * lo, band[1]))
         ratio = psd[sel].mean() / iso8608_psd(n[sel], gd).mean()
         # 15 % per octave: Welch's estimate averages ~20 segments x bins (a few % scatter)
         assert ratio == pytest.approx(1.0, rel=0.15), lo
@@ -281,13 +281,15 @@ def test_events_in_sequence_on_a_random_base():
 
 
 def test_tyre_envelope_is_a_moving_average():
-    x = np.arange(0.0, 20.0, 0.005)
-    wavelength = 0.2
+    x = 0.005 * np.arange(4000)
+    wavelength = 41 * 0.005  # the centred window is an odd number of samples: 41
     sine = RoadProfile(x, 0.01 * np.sin(2 * math.pi * x / wavelength))
-    # a moving average over one wavelength removes that wave (away from the ends)
+    # a moving average over exactly one wavelength removes that wave (away from the ends)
     smooth = envelope(sine, contact_length=wavelength)
-    assert np.abs(smooth.height[200:-200]).max() < 1e-4 * 0.01 * 50
-    step = event_road([(10.0, default_event("step", 0.1, 0.005))], 20.0)
+    assert np.abs(smooth.height[200:-200]).max() < 1e-12
+    with pytest.raises(ValueError, match="under 2 samples"):
+        envelope(sine, contact_length=0.005)
+    step = event_road([(10.0, default_event("step", 0.1, 0.02))], 20.0)
     ramp = envelope(step, 0.2)
     # a step becomes a ramp as long as the contact patch
     rising = ramp.distance[(ramp.height > 0.001) & (ramp.height < 0.099)]
@@ -300,3 +302,61 @@ def test_time_signal_follows_the_speed():
     np.testing.assert_allclose(road.time_signal(25.0, t), road.height_at(25.0 * t))
     with pytest.raises(ValueError, match="speed = 0.0"):
         road.time_signal(0.0, t)
+
+
+@pytest.mark.parametrize(("height", "speed_kmh"), [(0.1, 10.0), (-0.1, 50.0)])
+def test_default_car_drives_up_and_down_a_kerb(height, speed_kmh):
+    # the default kerb's ramp is the path of the rigid wheel over its edge; up at parking
+    # speeds, down at town speed
+    car = QuarterCar()
+    road = event_road([(3.0, default_event("step", height))], 40.0)
+    r = car.run(road, speed_kmh / 3.6, 2.0)
+    assert np.all(np.isfinite(r.damper_force))
+    assert np.abs(r.stroke).max() < 0.5 * car.damper.params.geometry.stroke
+
+
+def test_run_starts_level_with_the_road():
+    car = QuarterCar()
+    road = iso8608_road("C", 300.0, seed=2)
+    r = car.run(road, 20.0, 0.5, start=100.0)
+    assert r.road_height[0] == 0.0 and r.body_position[0] == 0.0 and r.wheel_position[0] == 0.0
+    # at rest on the road's level: the tyre spring carries the static load; only the tyre
+    # damping sees the road's rate at the first step
+    damping = car.vehicle.tyre.damping * abs(r.road_velocity[0])
+    assert abs(r.tyre_force[0] - car.static_tyre_force) <= damping + 1e-9
+    np.testing.assert_allclose(r.road_height + road.height_at(100.0), road.height_at(100.0 + 20.0 * r.time))
+
+
+def test_pressures_and_command_are_recorded_and_act():
+    road = iso8608_road("C", 300.0, seed=4)
+    car = QuarterCar()
+    hard = car.run(road, 20.0, 6.0, command=0.0)
+    soft = car.run(road, 20.0, 6.0, command=1.0)
+    for name in ("rebound", "compression", "reserve"):
+        p = hard.pressures[name]
+        assert p.shape == hard.time.shape and np.all(p >= car.damper.params.oil.vapour_pressure)
+    # rebound chamber above compression chamber while extending fast (rebound valve loaded)
+    fast = hard.stroke_velocity > 0.3
+    assert np.all(hard.pressures["rebound"][fast] > hard.pressures["compression"][fast])
+    # the open bypass halves the damping: more stroke, less damper force at the same speeds
+    assert np.std(soft.stroke) > 1.2 * np.std(hard.stroke)
+    assert np.all(soft.command == 1.0)
+
+
+def test_bottoming_out_is_an_error_that_says_where():
+    car = QuarterCar()
+    road = event_road([(3.0, default_event("step", 0.3, 0.05))], 40.0)
+    with pytest.raises(ValueError, match=r"at t = .* s, .* m along road"):
+        car.run(road, 20.0, 1.0)
+
+
+def test_start_and_types_are_checked():
+    car = QuarterCar()
+    with pytest.raises(ValueError, match="start = nan"):
+        car.run(flat_road(50.0), 10.0, 1.0, start=float("nan"))
+    with pytest.raises(ValueError, match="speed = True must be a real number"):
+        car.run(flat_road(50.0), True, 1.0)
+    r = car.run(flat_road(50.0), np.float32(10.0), np.int64(1))
+    assert r.time.size == 1000
+    with pytest.raises(TypeError, match="damper must be a damper model"):
+        QuarterCar(damper="linear")
