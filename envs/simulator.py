@@ -18,7 +18,7 @@ Coupling scheme (one physics step of length h, state at t_n)
 
 Error: sampling the held force at ``t_n`` itself would be first order in h (2-3 % amplitude
 error around wheel hop at 1 ms); the mid-step sample makes it second order: at 1 ms the
-response to sinusoidal road input matches the closed-form quarter car within 0.52 % up to
+response to sinusoidal road input matches the closed-form quarter car within 0.61 % up to
 25 Hz, and halving h changes random-road ride metrics by well under 1 %
 (``tests/test_simulator.py``). Run results report the state at ``t_n`` and the force
 applied over ``[t_n, t_n + h]``.

@@ -55,8 +55,8 @@ def test_linear_car_matches_closed_form_2dof(frequency):
     acc, stroke, tyre = closed_form(vehicle, c, frequency)
     got = [fitted_amplitude(r.time[keep], y[keep], frequency) / amplitude
            for y in (r.body_acceleration, r.stroke, r.tyre_force)]
-    # 1 % in amplitude (the bar) at the preset's 1 ms step; measured at most 0.52 %
-    # (body acceleration at 25 Hz, where the step is 1/40 of a period)
+    # 1 % in amplitude (the bar) at the preset's 1 ms step; measured at most 0.61 %
+    # (tyre force at 25 Hz, where the step is 1/40 of a period)
     assert got[0] == pytest.approx(acc, rel=0.01)
     assert got[1] == pytest.approx(stroke, rel=0.01)
     assert got[2] == pytest.approx(tyre, rel=0.01)
