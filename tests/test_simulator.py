@@ -360,3 +360,29 @@ def test_start_and_types_are_checked():
     assert r.time.size == 1000
     with pytest.raises(TypeError, match="damper must be a damper model"):
         QuarterCar(damper="linear")
+
+
+def test_recorded_forces_satisfy_the_wheels_equation_of_motion():
+    """Newton's second law of the wheel from the recorded signals, sample by sample.
+
+    m_u a_w = F_tyre - F_spring - F_stops + F_damper - m_u g, with the spring and stops
+    evaluated from the recorded stroke and the damper's rod force pulling the wheel up in
+    tension. MuJoCo's acceleration at t_n comes from its forces at t_n, so this holds to
+    rounding when the recorded tyre force is the one MuJoCo applied (over a bump with lift-off).
+    """
+    from envs.vehicle import GRAVITY, SUSPENSION_LENGTH
+
+    car = QuarterCar()
+    v, lay = car.vehicle, car.layout
+    road = event_road([(5.0, default_event("half_sine", 0.08, 0.3))], 60.0)
+    r = car.run(road, 60 / 3.6, 2.0)
+    length = SUSPENSION_LENGTH + r.stroke
+    spring = v.suspension.spring_rate * (lay.suspension_free_length - length)  # push apart
+    s, b = v.suspension, v.bump_stops
+    stops = np.zeros_like(length)
+    for depth, sign in ((SUSPENSION_LENGTH - s.compression_travel - length, 1.0),
+                        (length - SUSPENSION_LENGTH - s.rebound_travel, -1.0)):
+        stops += sign * (b.rate * np.maximum(depth, 0.0) + b.progressive_rate * np.maximum(depth - b.progressive_after, 0.0))
+    net = r.tyre_force - spring - stops + r.damper_force - v.masses.unsprung * GRAVITY
+    assert (~r.contact).sum() > 0
+    np.testing.assert_allclose(v.masses.unsprung * r.wheel_acceleration, net, atol=1e-6 * car.static_tyre_force * 10)
