@@ -169,6 +169,68 @@ def _run_dyno(args) -> int:
     return 0
 
 
+def _ride_parser(sub) -> None:
+    from envs import vehicle_preset_names
+
+    p = sub.add_parser(
+        "ride", help="the main job: comfort and road holding over a hump and ISO roads B, C, D",
+        description="The quarter car with its damper over a speed hump at 30 km/h and ISO 8608 random roads of "
+                    "class B at 100 km/h, C at 80 km/h and D at 50 km/h: ISO 2631-1 comfort (a_w, VDV, MTVV, "
+                    "Annex C reaction), road holding (DLC, minimum load, lift-off), working space and damper "
+                    "figures, each road described by its IRI. Writes results.csv (a row per case, written as "
+                    "it finishes), summary.json and ride.png into --out, and prints a table.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    _add_damper_options(p)
+    group = p.add_argument_group("vehicle")
+    source = group.add_mutually_exclusive_group()
+    source.add_argument("--vehicle-preset", default="passenger_car", choices=vehicle_preset_names(),
+                        help="shipped vehicle parameter set")
+    source.add_argument("--vehicle", type=Path, metavar="FILE.toml",
+                        help="vehicle parameter file in SI units (see envs/presets/passenger_car.toml)")
+    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S",
+                   help="simulated time per random-road case [s] (> 3 s; the first 2 s are left out)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random roads (reproducible)")
+    p.add_argument("--contact-length", type=float, default=0.2, metavar="M",
+                   help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
+    p.add_argument("--out", type=Path, default=Path("results/ride"), metavar="DIR",
+                   help="output folder (created if missing)")
+    p.set_defaults(run=_run_ride)
+
+
+def _run_ride(args) -> int:
+    from envs import load_vehicle, vehicle_preset
+    from studies.ride import RideWriter, run_ride
+
+    damper_params = _load_damper(args)
+    vehicle = load_vehicle(args.vehicle) if args.vehicle is not None else vehicle_preset(args.vehicle_preset)
+    _check_out(args.out)
+    writer = RideWriter(args.out)
+    started = time.perf_counter()
+    try:
+        result = run_ride(vehicle, damper_params, fidelity=args.fidelity, duration=args.duration, seed=args.seed,
+                          contact_length=args.contact_length, on_case=writer.case)
+    except KeyboardInterrupt:
+        writer.finish(None, interrupted=True)
+        print(f"qcar ride: interrupted; finished cases are in {args.out}", file=sys.stderr)
+        return 130
+    except BaseException:
+        writer.finish(None, interrupted=True)
+        raise
+    files = writer.finish(result)
+    print(f"vehicle {vehicle.name}, damper {result.settings['damper']} ({args.fidelity})")
+    print(f"{'case':>12} {'speed':>6} {'IRI':>6} {'a_w':>6} {'VDV':>6} {'DLC':>6} {'lift-off':>8} "
+          f"{'stroke':>7}  comfort (ISO 2631-1 Annex C)")
+    print(f"{'':>12} {'km/h':>6} {'m/km':>6} {'m/s2':>6} {'m/s^1.75':>6} {'-':>6} {'% time':>8} {'mm peak':>7}")
+    for c in result.cases:
+        f = c.figures
+        peak = 1e3 * max(f["peak_compression_m"], f["peak_rebound_m"])
+        print(f"{c.name:>12} {3.6 * c.speed:6.0f} {c.iri:6.2f} {f['a_w_m_s2']:6.3f} {f['vdv_m_s1_75']:6.3f} "
+              f"{f['dlc']:6.3f} {100 * f['lift_off_fraction']:8.2f} {peak:7.1f}  {f['comfort']}")
+    print(f"\nwrote {len(files)} files to {args.out} in {time.perf_counter() - started:.1f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``qcar`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(
@@ -177,6 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(Hou et al., 2011). Units on the command line: mm, Hz, m/s, N s/m; SI inside.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _ride_parser(sub)
     _dyno_parser(sub)
     return parser
 

@@ -14,11 +14,8 @@ Forces are rod forces, tension (rebound) positive, gas force included.
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 import numbers
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -26,6 +23,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from damper import DamperParameters, QuasiStaticDamper, make_damper, preset
+
+from ._output import CsvAppender, write_json
 
 __all__ = [
     "DEFAULT_AMPLITUDES",
@@ -399,24 +398,6 @@ def plot_characteristic(result: DynoResult, ax=None):
 # ---- files ------------------------------------------------------------------------
 
 
-class _CsvAppender:
-    """Writes a CSV a row block at a time, flushed, so an interrupted run keeps what it did."""
-
-    def __init__(self, path: Path, header: list[str]) -> None:
-        self.path = path
-        self._file = open(path, "w", newline="", encoding="utf-8")
-        self._writer = csv.writer(self._file)
-        self._writer.writerow(header)
-        self._file.flush()
-
-    def rows(self, rows) -> None:
-        self._writer.writerows(rows)
-        self._file.flush()
-
-    def close(self) -> None:
-        self._file.close()
-
-
 LOOP_COLUMNS = ["test", "amplitude_mm", "frequency_Hz", "time_s", "position_mm", "velocity_m_s", "force_N"]
 CHARACTERISTIC_COLUMNS = ["peak_velocity_m_s", "frequency_Hz", "amplitude_mm", "rebound_force_N",
                           "compression_force_N"]
@@ -434,8 +415,8 @@ class DynoWriter:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         for name in self.OUTPUTS:  # a previous run's files must not pass for this run's
             (self.out_dir / name).unlink(missing_ok=True)
-        self._loops = _CsvAppender(self.out_dir / "loops.csv", LOOP_COLUMNS)
-        self._points = _CsvAppender(self.out_dir / "characteristic.csv", CHARACTERISTIC_COLUMNS)
+        self._loops = CsvAppender(self.out_dir / "loops.csv", LOOP_COLUMNS)
+        self._points = CsvAppender(self.out_dir / "characteristic.csv", CHARACTERISTIC_COLUMNS)
         self._n = 0
 
     def loop(self, lp: DynoLoop) -> None:
@@ -459,24 +440,11 @@ class DynoWriter:
         summary = result.summary() if result is not None else {}
         summary["interrupted"] = interrupted
         path = self.out_dir / "summary.json"
-        tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(_finite_or_none(summary), indent=2, allow_nan=False), encoding="utf-8")
-        os.replace(tmp, path)
+        write_json(path, summary)
         files.append(path)
         if result is not None:
             files += _figures(result, self.out_dir)
         return files
-
-
-def _finite_or_none(value):
-    """JSON has no inf or NaN: such values (a valve that never opens) become null."""
-    if isinstance(value, dict):
-        return {k: _finite_or_none(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite_or_none(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def _figures(result: DynoResult, out_dir: Path) -> list[Path]:
