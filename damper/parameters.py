@@ -47,6 +47,7 @@ __all__ = [
     "PassageHoles",
     "build_parameters",
     "quantity",
+    "replace_dotted",
     "PistonValve",
     "RectangularHoles",
     "SemiActiveValve",
@@ -244,18 +245,29 @@ class DamperParameters:
         ParameterError
             For an unknown field name or a result that fails :func:`validate`.
         """
-        data = to_dict(self)
-        for dotted, value in changes.items():
-            node = data
-            *parents, leaf = dotted.split(".")
-            for key in parents:
-                if not isinstance(node.get(key), dict):
-                    raise ParameterError(f"unknown damper parameter '{dotted}'")
-                node = node[key]
-            if leaf not in node or isinstance(node[leaf], dict):
-                raise ParameterError(f"unknown damper parameter '{dotted}'")
-            node[leaf] = value
-        return from_dict(data, source="replace()")
+        return from_dict(replace_dotted(self, changes, "damper"), source="replace()")
+
+
+def replace_dotted(params: Any, changes: dict[str, Any], what: str) -> dict[str, Any]:
+    """Nested dict of a parameter dataclass with dotted fields (``"gas.volume"``) changed.
+
+    Raises
+    ------
+    ParameterError
+        For a field name that does not exist (``what`` names the kind of parameters).
+    """
+    data = dataclasses.asdict(params)
+    for dotted, value in changes.items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for key in parents:
+            if not isinstance(node.get(key), dict):
+                raise ParameterError(f"unknown {what} parameter '{dotted}'")
+            node = node[key]
+        if leaf not in node or isinstance(node[leaf], dict):
+            raise ParameterError(f"unknown {what} parameter '{dotted}'")
+        node[leaf] = value
+    return data
 
 
 # ---------------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ from typing import Any
 import mujoco
 import tomllib
 
-from damper.parameters import ParameterError, build_parameters, quantity
+from damper.parameters import ParameterError, build_parameters, quantity, replace_dotted
 from models import model_path
 
 __all__ = [
@@ -113,20 +113,7 @@ class VehicleParameters:
 
     def replace(self, **changes: Any) -> "VehicleParameters":
         """A validated copy with dotted fields changed, e.g. ``replace(**{"masses.sprung": 400})``."""
-        import dataclasses
-
-        data = dataclasses.asdict(self)
-        for dotted, value in changes.items():
-            node = data
-            *parents, leaf = dotted.split(".")
-            for key in parents:
-                if not isinstance(node.get(key), dict):
-                    raise ParameterError(f"unknown vehicle parameter '{dotted}'")
-                node = node[key]
-            if leaf not in node or isinstance(node[leaf], dict):
-                raise ParameterError(f"unknown vehicle parameter '{dotted}'")
-            node[leaf] = value
-        return _from_dict(data, "replace()")
+        return _from_dict(replace_dotted(self, changes, "vehicle"), "replace()")
 
 
 def _from_dict(data: Any, source: str) -> VehicleParameters:
