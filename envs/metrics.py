@@ -241,15 +241,18 @@ def international_roughness_index(distance: np.ndarray, height: np.ndarray) -> f
 
 
 def working_space(stroke: np.ndarray, compression_travel: float, rebound_travel: float) -> dict:
-    """Suspension working space: RMS and peak stroke [m] and bump-stop contacts.
+    """Suspension working space: RMS, mean and dynamic stroke, peaks [m], bump-stop contacts.
 
     ``stroke`` is the damper position from the static position, extension positive; a
     contact starts each time it passes ``-compression_travel`` or ``+rebound_travel``.
+    ``mean_stroke_m`` is the damper's jacking: an asymmetric damper (more force in rebound)
+    pulls the car down on a rough road; ``std_stroke_m`` is the dynamic stroke about it.
     """
     x = np.asarray(stroke, dtype=float)
     hits = (x < -compression_travel) | (x > rebound_travel)
     contacts = int(np.count_nonzero(hits[1:] & ~hits[:-1]) + int(hits[0]))
-    return {"rms_stroke_m": float(np.sqrt(np.mean(x**2))), "peak_compression_m": float(max(-x.min(), 0.0)),
+    return {"rms_stroke_m": float(np.sqrt(np.mean(x**2))), "mean_stroke_m": float(np.mean(x)),
+            "std_stroke_m": float(np.std(x)), "peak_compression_m": float(max(-x.min(), 0.0)),
             "peak_rebound_m": float(max(x.max(), 0.0)), "bump_stop_contacts": contacts}
 
 

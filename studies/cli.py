@@ -170,8 +170,6 @@ def _run_dyno(args) -> int:
 
 
 def _ride_parser(sub) -> None:
-    from envs import vehicle_preset_names
-
     p = sub.add_parser(
         "ride", help="the main job: comfort and road holding over a hump and ISO roads B, C, D",
         description="The quarter car with its damper over a speed hump at 30 km/h and ISO 8608 random roads of "
@@ -182,28 +180,20 @@ def _ride_parser(sub) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     _add_damper_options(p)
-    group = p.add_argument_group("vehicle")
-    source = group.add_mutually_exclusive_group()
-    source.add_argument("--vehicle-preset", default="passenger_car", choices=vehicle_preset_names(),
-                        help="shipped vehicle parameter set")
-    source.add_argument("--vehicle", type=Path, metavar="FILE.toml",
-                        help="vehicle parameter file in SI units (see envs/presets/passenger_car.toml)")
+    _add_vehicle_options(p)
     p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S",
                    help="simulated time per random-road case [s] (> 3 s; the first 2 s are left out)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random roads (reproducible)")
-    p.add_argument("--contact-length", type=float, default=0.2, metavar="M",
-                   help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
     p.add_argument("--out", type=Path, default=Path("results/ride"), metavar="DIR",
                    help="output folder (created if missing)")
     p.set_defaults(run=_run_ride)
 
 
 def _run_ride(args) -> int:
-    from envs import load_vehicle, vehicle_preset
     from studies.ride import RideWriter, run_ride
 
     damper_params = _load_damper(args)
-    vehicle = load_vehicle(args.vehicle) if args.vehicle is not None else vehicle_preset(args.vehicle_preset)
+    vehicle = _load_vehicle(args)
     _check_out(args.out)
     writer = RideWriter(args.out)
     started = time.perf_counter()
@@ -231,6 +221,150 @@ def _run_ride(args) -> int:
     return 0
 
 
+def _add_vehicle_options(p: argparse.ArgumentParser) -> None:
+    from envs import vehicle_preset_names
+
+    group = p.add_argument_group("vehicle")
+    source = group.add_mutually_exclusive_group()
+    source.add_argument("--vehicle-preset", default="passenger_car", choices=vehicle_preset_names(),
+                        help="shipped vehicle parameter set")
+    source.add_argument("--vehicle", type=Path, metavar="FILE.toml",
+                        help="vehicle parameter file in SI units (see envs/presets/passenger_car.toml)")
+    p.add_argument("--contact-length", type=float, default=0.2, metavar="M",
+                   help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
+
+
+def _load_vehicle(args):
+    from envs import load_vehicle, vehicle_preset
+
+    return load_vehicle(args.vehicle) if args.vehicle is not None else vehicle_preset(args.vehicle_preset)
+
+
+def _words(text: str) -> list[str]:
+    values = [w for w in text.replace(",", " ").split() if w]
+    if not values:
+        raise argparse.ArgumentTypeError("empty list")
+    return values
+
+
+def _bump_parser(sub) -> None:
+    from envs import EVENTS
+
+    p = sub.add_parser(
+        "bump", help="chosen road events at chosen speeds: time histories and event figures",
+        description="The quarter car over discrete events on a flat road (one event per run, each at every "
+                    "speed): peak and peak-to-peak body acceleration, settling time after the event, VDV, minimum "
+                    "tyre load and lift-off, peak strokes, bump-stop contacts and peak damper forces. Events: "
+                    + ", ".join(f"{k} ({1e3 * v[0]:g} mm x {v[1]:g} m: {v[2]})" for k, v in EVENTS.items())
+                    + ". Writes results.csv, summary.json and bump.png into --out.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    _add_damper_options(p)
+    _add_vehicle_options(p)
+    p.add_argument("--events", type=_words, default=["speed_hump", "half_sine", "pothole"], metavar="KIND",
+                   help="event kinds, comma separated")
+    p.add_argument("--speeds", type=_float_list("km/h"), default=[20.0, 40.0], metavar="KMH",
+                   help="speeds [km/h], comma separated")
+    p.add_argument("--height", type=float, default=None, metavar="MM",
+                   help="event height [mm] for every event (negative for a pothole or a step down); "
+                        "default: each event's own")
+    p.add_argument("--length", type=_positive("m"), default=None, metavar="M",
+                   help="event length [m] for every event; default: each event's own")
+    p.add_argument("--out", type=Path, default=Path("results/bump"), metavar="DIR",
+                   help="output folder (created if missing)")
+    p.set_defaults(run=_run_bump)
+
+
+def _run_bump(args) -> int:
+    from studies.bump import BumpWriter, run_bump
+
+    damper_params = _load_damper(args)
+    vehicle = _load_vehicle(args)
+    _check_out(args.out)
+    writer = BumpWriter(args.out)
+    settings = {"events": args.events, "speeds_km_h": args.speeds, "height_mm": args.height,
+                "length_m": args.length, "fidelity": args.fidelity, "vehicle": vehicle.name,
+                "damper": damper_params.name, "contact_length_m": args.contact_length}
+    try:
+        cases = run_bump(vehicle, damper_params, fidelity=args.fidelity, events=args.events, speeds=args.speeds,
+                         height=None if args.height is None else 1e-3 * args.height, length=args.length,
+                         contact_length=args.contact_length, on_case=writer.case)
+    except KeyboardInterrupt:
+        writer.finish(None, settings, interrupted=True)
+        print(f"qcar bump: interrupted; finished cases are in {args.out}", file=sys.stderr)
+        return 130
+    except BaseException:
+        writer.finish(None, settings, interrupted=True)
+        raise
+    files = writer.finish(cases, settings)
+    print(f"{'event':>12} {'height':>7} {'speed':>6} {'a_peak':>7} {'a_p2p':>7} {'settle':>7} {'F_t min':>8} "
+          f"{'stroke':>7} {'stops':>5}")
+    print(f"{'':>12} {'mm':>7} {'km/h':>6} {'m/s2':>7} {'m/s2':>7} {'s':>7} {'N':>8} {'mm':>7} {'':>5}")
+    for c in cases:
+        f = c.figures
+        stroke = 1e3 * max(f["peak_compression_m"], f["peak_rebound_m"])
+        print(f"{c.event:>12} {1e3 * c.height:7.0f} {3.6 * c.speed:6.0f} {f['peak_acceleration_m_s2']:7.2f} "
+              f"{f['peak_to_peak_acceleration_m_s2']:7.2f} {f['settling_time_s']:7.2f} {f['min_tyre_load_N']:8.0f} "
+              f"{stroke:7.1f} {f['bump_stop_contacts']:5d}")
+    print(f"\nwrote {len(files)} files to {args.out}")
+    return 0
+
+
+def _road_parser(sub) -> None:
+    p = sub.add_parser(
+        "road", help="ISO 8608 road classes by speeds: comfort and road holding, PSDs",
+        description="The quarter car over ISO 8608 random roads, every class at every speed (the same road "
+                    "per class): ISO 2631-1 comfort, road holding, working space and damper figures; PSDs of "
+                    "body acceleration and tyre load; a_w and DLC against speed. Writes results.csv, "
+                    "summary.json, road_psd.png and road_speed.png into --out.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    _add_damper_options(p)
+    _add_vehicle_options(p)
+    p.add_argument("--classes", type=_words, default=["B", "C", "D"], metavar="CLASS",
+                   help="ISO 8608 classes A-H, comma separated")
+    p.add_argument("--speeds", type=_float_list("km/h"), default=[30.0, 60.0, 90.0, 120.0], metavar="KMH",
+                   help="speeds [km/h], comma separated")
+    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S",
+                   help="simulated time per case [s] (> 3 s; the first 2 s are left out)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random roads (reproducible)")
+    p.add_argument("--out", type=Path, default=Path("results/road"), metavar="DIR",
+                   help="output folder (created if missing)")
+    p.set_defaults(run=_run_road)
+
+
+def _run_road(args) -> int:
+    from studies.road import RoadWriter, run_road
+
+    damper_params = _load_damper(args)
+    vehicle = _load_vehicle(args)
+    _check_out(args.out)
+    writer = RoadWriter(args.out)
+    settings = {"classes": args.classes, "speeds_km_h": args.speeds, "duration_s": args.duration,
+                "seed": args.seed, "fidelity": args.fidelity, "vehicle": vehicle.name, "damper": damper_params.name,
+                "contact_length_m": args.contact_length}
+    try:
+        cases = run_road(vehicle, damper_params, fidelity=args.fidelity, classes=args.classes, speeds=args.speeds,
+                         duration=args.duration, seed=args.seed, contact_length=args.contact_length,
+                         on_case=writer.case)
+    except KeyboardInterrupt:
+        writer.finish(None, settings, interrupted=True)
+        print(f"qcar road: interrupted; finished cases are in {args.out}", file=sys.stderr)
+        return 130
+    except BaseException:
+        writer.finish(None, settings, interrupted=True)
+        raise
+    files = writer.finish(cases, settings)
+    print(f"{'class':>5} {'speed':>6} {'a_w':>6} {'VDV':>6} {'DLC':>6} {'lift-off':>8} {'stroke':>7}  comfort")
+    print(f"{'':>5} {'km/h':>6} {'m/s2':>6} {'':>6} {'-':>6} {'% time':>8} {'mm rms':>7}")
+    for c in cases:
+        f = c.figures
+        print(f"{c.road_class:>5} {3.6 * c.speed:6.0f} {f['a_w_m_s2']:6.3f} {f['vdv_m_s1_75']:6.3f} {f['dlc']:6.3f} "
+              f"{100 * f['lift_off_fraction']:8.2f} {1e3 * f['rms_stroke_m']:7.1f}  {f['comfort']}")
+    print(f"\nwrote {len(files)} files to {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``qcar`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(
@@ -240,6 +374,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _ride_parser(sub)
+    _bump_parser(sub)
+    _road_parser(sub)
     _dyno_parser(sub)
     return parser
 

@@ -190,7 +190,7 @@ def plot_ride(result: RideResult, axes=None):
 
 COLUMNS = ["case", "road", "speed_km_h", "iri_m_km", "a_w_m_s2", "vdv_m_s1_75", "mtvv_m_s2", "crest_factor",
            "rms_body_acceleration_m_s2", "dlc", "min_tyre_load_N", "lift_off_fraction", "lift_off_count",
-           "rms_stroke_m", "peak_compression_m", "peak_rebound_m", "bump_stop_contacts", "damper_energy_J",
+           "rms_stroke_m", "mean_stroke_m", "std_stroke_m", "peak_compression_m", "peak_rebound_m", "bump_stop_contacts", "damper_energy_J",
            "damper_mean_power_W", "peak_rebound_force_N", "peak_compression_force_N", "comfort"]
 
 

@@ -1,0 +1,172 @@
+"""Bump study: chosen road events at chosen speeds; time histories and event figures."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from damper import DamperParameters, make_damper
+from envs import EVENTS, QuarterCar, default_event, envelope, event_road, vehicle_preset
+from envs.metrics import event_metrics, lift_off, vdv, weighted, working_space
+from envs.vehicle import VehicleParameters
+
+from ._output import CsvAppender, write_json
+
+__all__ = ["BumpCase", "make_car", "plot_bump", "run_bump"]
+
+_LEAD = 5.0  # m of flat road before the event
+_AFTER = 3.0  # s of running after the event
+
+
+def make_car(vehicle: VehicleParameters | None, damper_params: DamperParameters | None, fidelity: str) -> QuarterCar:
+    """The quarter car of a study: the vehicle with a damper of the given fidelity (the linear
+    one with 1500 / 600 N s/m)."""
+    if fidelity == "linear":
+        damper = make_damper("linear", rebound_coefficient=1500.0, compression_coefficient=600.0)
+    else:
+        damper = make_damper(fidelity, damper_params)
+    return QuarterCar(vehicle_preset() if vehicle is None else vehicle, damper)
+
+
+@dataclass
+class BumpCase:
+    """One event at one speed: its figures and time histories (SI units)."""
+
+    event: str
+    height: float
+    length: float
+    speed: float
+    figures: dict
+    time: np.ndarray = field(repr=False)
+    body_acceleration: np.ndarray = field(repr=False)
+    tyre_force: np.ndarray = field(repr=False)
+    stroke: np.ndarray = field(repr=False)
+
+    def row(self) -> dict:
+        return {"event": self.event, "height_mm": 1e3 * self.height, "length_m": self.length,
+                "speed_km_h": round(3.6 * self.speed, 6), **self.figures}
+
+
+COLUMNS = ["event", "height_mm", "length_m", "speed_km_h", "peak_acceleration_m_s2",
+           "peak_to_peak_acceleration_m_s2", "settling_time_s", "vdv_m_s1_75", "min_tyre_load_N",
+           "lift_off_fraction", "lift_off_count", "peak_compression_m", "peak_rebound_m", "bump_stop_contacts",
+           "peak_rebound_force_N", "peak_compression_force_N"]
+
+
+def run_bump(
+    vehicle: VehicleParameters | None = None,
+    damper_params: DamperParameters | None = None,
+    *,
+    fidelity: str = "dynamic",
+    events: Sequence[str] = ("speed_hump", "half_sine", "pothole"),
+    speeds: Sequence[float] = (20.0, 40.0),
+    height: float | None = None,
+    length: float | None = None,
+    contact_length: float = 0.2,
+    on_case: Callable[[BumpCase], None] | None = None,
+) -> list[BumpCase]:
+    """Drive over each event at each speed [km/h] on a flat road; event figures per case.
+
+    ``height`` [m] and ``length`` [m] override the events' defaults (see
+    :data:`envs.roads.EVENTS`). The settling time counts from the moment the tyre leaves
+    the event; ``contact_length`` [m] envelopes the road (0: point contact).
+    """
+    for kind in events:
+        if kind not in EVENTS:
+            raise ValueError(f"event {kind!r}: unknown (valid: {', '.join(EVENTS)})")
+    if not events or not speeds:
+        raise ValueError("give at least one event and one speed")
+    for s in speeds:
+        if not (isinstance(s, (int, float)) and math.isfinite(s) and s > 0.0):
+            raise ValueError(f"speed {s!r} km/h must be finite and > 0")
+    car = make_car(vehicle, damper_params, fidelity)
+    out = []
+    for kind in events:
+        event = default_event(kind, height, length)
+        road = event_road([(_LEAD, event)], _LEAD + event.length + 200.0)
+        felt = envelope(road, contact_length) if contact_length > 0.0 else road
+        for speed_kmh in speeds:
+            speed = speed_kmh / 3.6
+            event_end = (_LEAD + event.length) / speed
+            duration = event_end + _AFTER
+            if speed * duration > road.length - 1.0:
+                raise ValueError(f"speed {speed_kmh!r} km/h: too fast for the {road.length:g} m test road")
+            run = car.run(felt, speed, duration)
+            figures = event_metrics(run.body_acceleration, run.dt, event_end=event_end)
+            figures["vdv_m_s1_75"] = vdv(weighted(run.body_acceleration, run.dt), run.dt)
+            figures["min_tyre_load_N"] = float(run.tyre_force.min())
+            figures["lift_off_fraction"], figures["lift_off_count"] = lift_off(run.tyre_force)
+            ws = working_space(run.stroke, car.vehicle.suspension.compression_travel,
+                               car.vehicle.suspension.rebound_travel)
+            figures.update({k: ws[k] for k in ("peak_compression_m", "peak_rebound_m", "bump_stop_contacts")})
+            figures["peak_rebound_force_N"] = float(run.damper_force.max())
+            figures["peak_compression_force_N"] = float(run.damper_force.min())
+            case = BumpCase(event=kind, height=event.height, length=event.length, speed=speed, figures=figures,
+                            time=run.time, body_acceleration=run.body_acceleration, tyre_force=run.tyre_force,
+                            stroke=run.stroke)
+            out.append(case)
+            if on_case is not None:
+                on_case(case)
+    return out
+
+
+def plot_bump(cases: list[BumpCase], axes=None):
+    """Body acceleration and tyre force against distance from the event's start, per case."""
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    for c in cases:
+        x = c.speed * c.time - _LEAD
+        label = f"{c.event} {1e3 * c.height:g} mm, {3.6 * c.speed:g} km/h"
+        axes[0].plot(x, c.body_acceleration, lw=0.9, label=label)
+        axes[1].plot(x, 1e-3 * c.tyre_force, lw=0.9, label=label)
+    axes[0].set_ylabel("body acceleration [m/s$^2$]")
+    axes[1].set_ylabel("tyre load [kN]")
+    axes[1].set_xlabel("distance from the event's start [m]")
+    axes[0].legend(fontsize=7, ncol=2)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    return axes
+
+
+class BumpWriter:
+    """``results.csv`` a row per finished case; ``summary.json`` and ``bump.png`` at the end."""
+
+    OUTPUTS = ("results.csv", "summary.json", "bump.png")
+
+    def __init__(self, out_dir: Path) -> None:
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        for name in self.OUTPUTS:
+            (self.out_dir / name).unlink(missing_ok=True)
+        self._csv = CsvAppender(self.out_dir / "results.csv", COLUMNS)
+        self._rows = []
+
+    def case(self, case: BumpCase) -> None:
+        row = case.row()
+        self._rows.append(row)
+        self._csv.rows([[row[c] for c in COLUMNS]])
+
+    def finish(self, cases: list[BumpCase] | None, settings: dict, interrupted: bool = False) -> list[Path]:
+        self._csv.close()
+        write_json(self.out_dir / "summary.json", {"settings": settings, "cases": self._rows,
+                                                   "interrupted": interrupted})
+        files = [self._csv.path, self.out_dir / "summary.json"]
+        if cases:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+
+            fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+            plot_bump(cases, axes)
+            fig.tight_layout()
+            fig.savefig(self.out_dir / "bump.png", dpi=110)
+            plt.close(fig)
+            files.append(self.out_dir / "bump.png")
+        return files
