@@ -22,11 +22,12 @@ _LEAD = 5.0  # m of flat road before the event
 _AFTER = 3.0  # s of running after the event
 
 
-def make_car(vehicle: VehicleParameters | None, damper_params: DamperParameters | None, fidelity: str) -> QuarterCar:
+def make_car(vehicle: VehicleParameters | None, damper_params: DamperParameters | None, fidelity: str,
+             linear: tuple[float, float] = (1500.0, 600.0)) -> QuarterCar:
     """The quarter car of a study: the vehicle with a damper of the given fidelity (the linear
-    one with 1500 / 600 N s/m)."""
+    one with the rebound and compression coefficients ``linear`` [N s/m])."""
     if fidelity == "linear":
-        damper = make_damper("linear", rebound_coefficient=1500.0, compression_coefficient=600.0)
+        damper = make_damper("linear", rebound_coefficient=linear[0], compression_coefficient=linear[1])
     else:
         damper = make_damper(fidelity, damper_params)
     return QuarterCar(vehicle_preset() if vehicle is None else vehicle, damper)

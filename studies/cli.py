@@ -365,6 +365,59 @@ def _run_road(args) -> int:
     return 0
 
 
+def _freq_parser(sub) -> None:
+    p = sub.add_parser(
+        "freq", help="transmissibility by stepped sine road input, per amplitude",
+        description="Body acceleration, stroke and dynamic tyre load per unit road amplitude against "
+                    "frequency, from a stepped sine road input (the fundamental fitted over whole periods once "
+                    "settled), at each road amplitude (the hydraulic damper is amplitude dependent), with the "
+                    "closed-form linear 2-DOF quarter car overlaid. Writes results.csv, summary.json and freq.png.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    _add_damper_options(p)
+    _add_vehicle_options(p)
+    p.add_argument("--frequencies", type=_float_list("Hz"), default=None, metavar="HZ",
+                   help="frequencies [Hz], comma separated (default: 22 from 0.5 to 25 Hz, log spaced)")
+    p.add_argument("--amplitudes", type=_float_list("mm"), default=[2.0, 10.0], metavar="MM",
+                   help="road amplitudes [mm], comma separated")
+    p.add_argument("--reference-damping", type=_positive("N s/m"), default=1500.0, metavar="NS_M",
+                   help="damping of the linear reference [N s/m]")
+    p.add_argument("--out", type=Path, default=Path("results/freq"), metavar="DIR",
+                   help="output folder (created if missing)")
+    p.set_defaults(run=_run_freq)
+
+
+def _run_freq(args) -> int:
+    from studies.freq import FreqWriter, run_freq
+
+    damper_params = _load_damper(args)
+    vehicle = _load_vehicle(args)
+    _check_out(args.out)
+    writer = FreqWriter(args.out)
+    kwargs = {} if args.frequencies is None else {"frequencies": args.frequencies}
+    settings = {"amplitudes_mm": args.amplitudes, "fidelity": args.fidelity, "vehicle": vehicle.name,
+                "damper": damper_params.name, "reference_damping_N_s_m": args.reference_damping, **kwargs}
+    try:
+        points = run_freq(vehicle, damper_params, fidelity=args.fidelity, amplitudes=[1e-3 * a for a in args.amplitudes],
+                          reference_damping=args.reference_damping, on_point=writer.point, **kwargs)
+    except KeyboardInterrupt:
+        writer.finish(None, settings, interrupted=True)
+        print(f"qcar freq: interrupted; finished points are in {args.out}", file=sys.stderr)
+        return 130
+    except BaseException:
+        writer.finish(None, settings, interrupted=True)
+        raise
+    files = writer.finish(points, settings)
+    print(f"{'road':>6} {'f':>6} {'a_b/z_r':>9} {'ref':>9} {'x/z_r':>7} {'ref':>7} {'F_t/z_r':>9} {'ref':>9}")
+    print(f"{'mm':>6} {'Hz':>6} {'1/s2':>9} {'':>9} {'-':>7} {'':>7} {'kN/m':>9} {'':>9}")
+    for p in points:
+        r = p.reference
+        print(f"{1e3 * p.amplitude:6.1f} {p.frequency:6.2f} {p.body_acceleration:9.1f} {r[0]:9.1f} {p.stroke:7.3f} "
+              f"{r[1]:7.3f} {1e-3 * p.tyre_load:9.1f} {1e-3 * r[2]:9.1f}")
+    print(f"\nwrote {len(files)} files to {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``qcar`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(
@@ -376,6 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
     _ride_parser(sub)
     _bump_parser(sub)
     _road_parser(sub)
+    _freq_parser(sub)
     _dyno_parser(sub)
     return parser
 
