@@ -21,6 +21,15 @@ class CsvAppender:
         self._writer.writerow(header)
         self._file.flush()
 
+    @classmethod
+    def reopen(cls, path: Path) -> "CsvAppender":
+        """Append to an existing CSV (its header already written)."""
+        self = cls.__new__(cls)
+        self.path = Path(path)
+        self._file = open(path, "a", newline="", encoding="utf-8")
+        self._writer = csv.writer(self._file)
+        return self
+
     def rows(self, rows) -> None:
         self._writer.writerows(rows)
         self._file.flush()

@@ -418,6 +418,81 @@ def _run_freq(args) -> int:
     return 0
 
 
+def _sweep_parser(sub) -> None:
+    p = sub.add_parser(
+        "sweep", help="damper or vehicle parameters over a grid or Latin hypercube: comfort vs road holding",
+        description="Every case drives the same ISO 8608 road; parameters are damper.<field> or vehicle.<field> "
+                    "as dotted in the TOML files (e.g. damper.gas.charge_pressure, damper.piston.rebound_valve."
+                    "spring_preload, vehicle.suspension.spring_rate), in SI units. Cases run in parallel on all "
+                    "cores with progress and time left; each row of results.csv is written when its case "
+                    "finishes; running the same sweep again with the same --out resumes it. Writes plan.json, "
+                    "results.csv, summary.json (the Pareto front) and tradeoff.png.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--param", action="append", required=True, metavar="NAME=LOW:HIGH[:COUNT]",
+                   help="a parameter and its range in SI units; COUNT points for a grid (repeat for more)")
+    p.add_argument("--lhs", type=int, default=None, metavar="N",
+                   help="a Latin hypercube of N cases instead of the grid (COUNT is then ignored)")
+    p.add_argument("--class", dest="road_class", default="C", help="ISO 8608 road class A-H")
+    p.add_argument("--speed", type=_positive("km/h"), default=80.0, metavar="KMH", help="speed [km/h]")
+    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S", help="simulated time per case [s]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the road and of the Latin hypercube")
+    p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static"),
+                   help="damper model of every case")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
+    p.add_argument("--out", type=Path, default=Path("results/sweep"), metavar="DIR",
+                   help="output folder; the same folder resumes the same sweep")
+    p.set_defaults(run=_run_sweep)
+
+
+def _run_sweep(args) -> int:
+    import numpy as np
+
+    from envs import ISO8608_CLASSES
+    from studies._output import write_json
+    from studies.sweep import make_plan, pareto_front, parse_range, plot_tradeoff, run_sweep
+
+    if args.road_class.upper() not in ISO8608_CLASSES:
+        raise ValueError(f"--class {args.road_class!r}: unknown ISO 8608 class (valid: A-H)")
+    if args.duration <= 3.0:
+        raise ValueError(f"--duration {args.duration!r} s must be > 3 s (the first 2 s are left out)")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers {args.workers}: must be >= 1")
+    ranges = [parse_range(text) for text in args.param]
+    plan = make_plan(ranges, samples=args.lhs, seed=args.seed, road_class=args.road_class.upper(),
+                     speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity)
+    _check_out(args.out)
+    try:
+        rows = run_sweep(plan, args.out, workers=args.workers)
+    except KeyboardInterrupt:
+        print(f"qcar sweep: interrupted; finished cases are in {args.out}/results.csv (run again to resume)",
+              file=sys.stderr)
+        return 130
+    aw = np.array([float(r["a_w_m_s2"]) for r in rows])
+    dlc = np.array([float(r["dlc"]) for r in rows])
+    front = pareto_front(aw, dlc)
+    write_json(args.out / "summary.json", {"plan": plan.as_dict(), "pareto_front": [
+        {k: (float(v) if k != "case" else int(v)) for k, v in rows[i].items()} for i in front]})
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    plot_tradeoff(rows, ax)
+    fig.tight_layout()
+    fig.savefig(args.out / "tradeoff.png", dpi=110)
+    plt.close(fig)
+    print("Pareto front (comfort a_w against road holding DLC):")
+    print("  ".join(f"{n:>14}" for n in ("case", *plan.names[:3], "a_w m/s2", "DLC")))
+    for i in front:
+        r = rows[i]
+        print("  ".join([f"{int(r['case']):>14}", *(f"{float(r[n]):14.4g}" for n in plan.names[:3]),
+                         f"{float(r['a_w_m_s2']):14.3f}", f"{float(r['dlc']):14.3f}"]))
+    print(f"\n{len(rows)} cases in {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``qcar`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(
@@ -430,6 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
     _bump_parser(sub)
     _road_parser(sub)
     _freq_parser(sub)
+    _sweep_parser(sub)
     _dyno_parser(sub)
     return parser
 

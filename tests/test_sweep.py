@@ -1,0 +1,73 @@
+"""The parameter sweep: grid and Latin hypercube, parallel, resumable, Pareto front."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from studies.cli import main
+from studies.sweep import make_plan, pareto_front, parse_range, run_sweep
+
+
+def _rows(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_pareto_front_of_known_points():
+    aw = np.array([1.0, 2.0, 3.0, 1.5, 2.5])
+    dlc = np.array([3.0, 2.0, 1.0, 2.5, 2.2])
+    # (2.5, 2.2) is beaten by (2.0, 2.0); the rest trade one figure for the other
+    assert pareto_front(aw, dlc).tolist() == [0, 3, 1, 2]
+
+
+def test_grid_sweep_runs_in_parallel_and_resumes(tmp_path):
+    plan = make_plan([parse_range("damper.gas.charge_pressure=3e5:7e5:2"),
+                      parse_range("vehicle.tyre.rate=180000:220000:2")], duration=4.0, speed_kmh=50.0)
+    assert len(plan.values) == 4
+    out = tmp_path / "sw"
+    rows = run_sweep(plan, out, workers=2, progress=lambda s: None)
+    assert [int(r["case"]) for r in rows] == [0, 1, 2, 3]
+    first = _rows(out / "results.csv")
+    # an interrupted sweep: keep the header and two finished rows, run again
+    lines = (out / "results.csv").read_text().splitlines()
+    (out / "results.csv").write_text("\n".join(lines[:3]) + "\n")
+    messages = []
+    rows = run_sweep(plan, out, workers=2, progress=messages.append)
+    assert "2 already done, 2 to run" in messages[0]
+    again = _rows(out / "results.csv")
+    assert sorted(int(r["case"]) for r in again) == [0, 1, 2, 3]
+    by_case = {r["case"]: r for r in again}
+    for r in first:  # the same figures whether run first or resumed (deterministic cases)
+        assert float(by_case[r["case"]]["a_w_m_s2"]) == pytest.approx(float(r["a_w_m_s2"]), rel=1e-12)
+    with pytest.raises(ValueError, match="different sweep"):
+        run_sweep(make_plan([parse_range("damper.gas.charge_pressure=3e5:8e5:2")], duration=4.0), out)
+
+
+def test_latin_hypercube_covers_each_range_once_per_stratum():
+    plan = make_plan([parse_range("damper.gas.charge_pressure=3e5:7e5"),
+                      parse_range("vehicle.masses.sprung=280:340")], samples=8, seed=1)
+    values = np.array(plan.values)
+    for j, (lo, hi) in enumerate(((3e5, 7e5), (280.0, 340.0))):
+        strata = np.floor((values[:, j] - lo) / (hi - lo) * 8).astype(int)
+        assert sorted(strata.tolist()) == list(range(8))
+
+
+@pytest.mark.parametrize(
+    ("param", "message"),
+    [("damper.gas.volumes=1:2:2", "unknown"), ("gas.volume=1e-4:2e-4:2", "must start with 'damper.'"),
+     ("damper.gas.volume=2e-4:1e-4:2", "empty or invalid range"), ("damper.gas.volume=1e-4:2e-4:0", "count 0"),
+     ("damper.gas.volume", "NAME=LOW:HIGH")],
+)
+def test_bad_sweep_parameters_are_clear_errors(param, message, tmp_path, capsys):
+    assert main(["sweep", "--param", param, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_sweep_cli_writes_the_tradeoff(tmp_path, capsys):
+    out = tmp_path / "cli"
+    assert main(["sweep", "--param", "damper.piston.rebound_valve.spring_preload=40:100:3", "--duration", "4",
+                 "--speed", "50", "--workers", "2", "--out", str(out)]) == 0
+    assert "Pareto front" in capsys.readouterr().out
+    assert (out / "tradeoff.png").stat().st_size > 10_000 and (out / "summary.json").is_file()
