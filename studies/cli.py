@@ -493,6 +493,86 @@ def _run_sweep(args) -> int:
     return 0
 
 
+def _uncertainty_parser(sub) -> None:
+    p = sub.add_parser(
+        "uncertainty", help="Monte-Carlo over uncertain parameters (TOML): distributions and ranking",
+        description="Draws the parameters of a TOML file of distributions (normal: mean, std; uniform: low, "
+                    "high; lognormal: median, sigma; names damper.<field> or vehicle.<field>, SI units; see "
+                    "studies/uncertainty.py), runs every sample on the same ISO 8608 road in parallel (resumable "
+                    "like the sweep), and reports the distributions of comfort (a_w) and road holding (DLC) "
+                    "and which parameter matters most (Spearman rank correlation). Writes plan.json, results.csv, "
+                    "summary.json and uncertainty.png.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("distributions", type=Path, metavar="FILE.toml", help="the uncertain parameters")
+    p.add_argument("--samples", type=int, default=None, metavar="N",
+                   help="Monte-Carlo samples (default: the file's 'samples', else 64)")
+    p.add_argument("--class", dest="road_class", default="C", help="ISO 8608 road class A-H")
+    p.add_argument("--speed", type=_positive("km/h"), default=80.0, metavar="KMH", help="speed [km/h]")
+    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S", help="simulated time per sample [s]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the draws and of the road")
+    p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static"), help="damper model")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
+    p.add_argument("--out", type=Path, default=Path("results/uncertainty"), metavar="DIR",
+                   help="output folder; the same folder resumes the same study")
+    p.set_defaults(run=_run_uncertainty)
+
+
+def _run_uncertainty(args) -> int:
+    from envs import ISO8608_CLASSES
+    from studies._output import write_json
+    from studies.sweep import run_sweep
+    from studies.uncertainty import load_distributions, plan_monte_carlo, rank_parameters, statistics
+
+    if args.road_class.upper() not in ISO8608_CLASSES:
+        raise ValueError(f"--class {args.road_class!r}: unknown ISO 8608 class (valid: A-H)")
+    if args.duration <= 3.0:
+        raise ValueError(f"--duration {args.duration!r} s must be > 3 s (the first 2 s are left out)")
+    distributions, file_samples = load_distributions(args.distributions)
+    samples = args.samples or file_samples or 64
+    plan = plan_monte_carlo(distributions, samples, seed=args.seed, road_class=args.road_class.upper(),
+                            speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity)
+    _check_out(args.out)
+    try:
+        rows = run_sweep(plan, args.out, workers=args.workers)
+    except KeyboardInterrupt:
+        print(f"qcar uncertainty: interrupted; finished samples are in {args.out}/results.csv (run again to resume)",
+              file=sys.stderr)
+        return 130
+    summary = {"plan": plan.as_dict(), "distributions": distributions}
+    for figure in ("a_w_m_s2", "dlc"):
+        summary[figure] = {"statistics": statistics(rows, figure),
+                           "ranking": [{"parameter": n, "spearman": r} for n, r in
+                                       rank_parameters(rows, plan.names, figure)]}
+    write_json(args.out / "summary.json", summary)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    for ax, figure, label in ((axes[0], "a_w_m_s2", "a$_w$ [m/s$^2$]"), (axes[1], "dlc", "DLC [-]")):
+        ax.hist([float(r[figure]) for r in rows], bins=max(5, len(rows) // 6), color="C0")
+        ax.set_xlabel(label)
+        ax.set_ylabel("samples")
+        ax.grid(True, alpha=0.3)
+    ranking = summary["a_w_m_s2"]["ranking"]
+    axes[2].barh([r["parameter"].split(".", 1)[1] for r in ranking][::-1],
+                 [r["spearman"] for r in ranking][::-1], color="C2")
+    axes[2].set_xlabel("Spearman rank correlation with a$_w$ [-]")
+    axes[2].tick_params(axis="y", labelsize=7)
+    fig.tight_layout()
+    fig.savefig(args.out / "uncertainty.png", dpi=110)
+    plt.close(fig)
+    for figure in ("a_w_m_s2", "dlc"):
+        st = summary[figure]["statistics"]
+        print(f"{figure}: mean {st['mean']:.4g}, std {st['std']:.3g}, 5-95 % {st['p5']:.4g} ... {st['p95']:.4g}")
+        for item in summary[figure]["ranking"]:
+            print(f"    {item['spearman']:+.2f}  {item['parameter']}")
+    print(f"\n{len(rows)} samples in {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``qcar`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(
@@ -506,6 +586,7 @@ def build_parser() -> argparse.ArgumentParser:
     _road_parser(sub)
     _freq_parser(sub)
     _sweep_parser(sub)
+    _uncertainty_parser(sub)
     _dyno_parser(sub)
     return parser
 
