@@ -418,6 +418,27 @@ def _run_freq(args) -> int:
     return 0
 
 
+def _add_base_options(p: argparse.ArgumentParser) -> None:
+    from damper import preset_names
+    from envs import vehicle_preset_names
+
+    group = p.add_argument_group("the damper and vehicle every case starts from")
+    d = group.add_mutually_exclusive_group()
+    d.add_argument("--preset", default="passenger_car", choices=preset_names(), help="damper preset")
+    d.add_argument("--damper", type=Path, metavar="FILE.toml", help="damper parameter file (SI units)")
+    v = group.add_mutually_exclusive_group()
+    v.add_argument("--vehicle-preset", default="passenger_car", choices=vehicle_preset_names(), help="vehicle preset")
+    v.add_argument("--vehicle", type=Path, metavar="FILE.toml", help="vehicle parameter file (SI units)")
+
+
+def _bases(args) -> dict:
+    import dataclasses
+
+    from damper.parameters import to_dict
+
+    return {"damper_base": to_dict(_load_damper(args)), "vehicle_base": dataclasses.asdict(_load_vehicle(args))}
+
+
 def _sweep_parser(sub) -> None:
     p = sub.add_parser(
         "sweep", help="damper or vehicle parameters over a grid or Latin hypercube: comfort vs road holding",
@@ -439,6 +460,7 @@ def _sweep_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the road and of the Latin hypercube")
     p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static"),
                    help="damper model of every case")
+    _add_base_options(p)
     p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
     p.add_argument("--out", type=Path, default=Path("results/sweep"), metavar="DIR",
                    help="output folder; the same folder resumes the same sweep")
@@ -460,7 +482,7 @@ def _run_sweep(args) -> int:
         raise ValueError(f"--workers {args.workers}: must be >= 1")
     ranges = [parse_range(text) for text in args.param]
     plan = make_plan(ranges, samples=args.lhs, seed=args.seed, road_class=args.road_class.upper(),
-                     speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity)
+                     speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity, **_bases(args))
     _check_out(args.out)
     try:
         rows = run_sweep(plan, args.out, workers=args.workers)
@@ -512,6 +534,7 @@ def _uncertainty_parser(sub) -> None:
     p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S", help="simulated time per sample [s]")
     p.add_argument("--seed", type=int, default=0, help="seed of the draws and of the road")
     p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static"), help="damper model")
+    _add_base_options(p)
     p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
     p.add_argument("--out", type=Path, default=Path("results/uncertainty"), metavar="DIR",
                    help="output folder; the same folder resumes the same study")
@@ -531,7 +554,7 @@ def _run_uncertainty(args) -> int:
     distributions, file_samples = load_distributions(args.distributions)
     samples = args.samples or file_samples or 64
     plan = plan_monte_carlo(distributions, samples, seed=args.seed, road_class=args.road_class.upper(),
-                            speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity)
+                            speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity, **_bases(args))
     _check_out(args.out)
     try:
         rows = run_sweep(plan, args.out, workers=args.workers)

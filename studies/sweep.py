@@ -45,11 +45,23 @@ class SweepPlan:
     duration: float = 20.0
     seed: int = 0
     fidelity: str = "dynamic"
+    damper_base: dict | None = None  # the damper every case varies (nested dict); None: the preset
+    vehicle_base: dict | None = None  # likewise the vehicle
 
     def as_dict(self) -> dict:
         return {"names": list(self.names), "values": [list(v) for v in self.values], "road_class": self.road_class,
                 "speed_km_h": self.speed_kmh, "duration_s": self.duration, "seed": self.seed,
-                "fidelity": self.fidelity}
+                "fidelity": self.fidelity, "damper_base": self.damper_base, "vehicle_base": self.vehicle_base}
+
+    def bases(self):
+        """The damper and vehicle parameter sets the cases start from."""
+        from damper.parameters import from_dict
+        from envs.vehicle import _from_dict
+
+        damper = preset() if self.damper_base is None else from_dict(self.damper_base, "sweep base damper")
+        vehicle = vehicle_preset() if self.vehicle_base is None else _from_dict(self.vehicle_base,
+                                                                                 "sweep base vehicle")
+        return damper, vehicle
 
 
 def parse_range(text: str) -> tuple[str, float, float, int | None]:
@@ -130,13 +142,14 @@ def _run_case(plan: SweepPlan, index: int) -> dict:
     from studies.bump import make_car
 
     damper_changes, vehicle_changes = {}, {}
+    damper_base, vehicle_base = plan.bases()
     for name, value in zip(plan.names, plan.values[index]):
         kind, _, field = name.partition(".")
         target = damper_changes if kind == "damper" else vehicle_changes
-        base = preset() if kind == "damper" else vehicle_preset()
+        base = damper_base if kind == "damper" else vehicle_base
         target[field] = int(round(value)) if isinstance(_probe(base, field), int) else value
-    damper = preset().replace(**damper_changes)
-    vehicle = vehicle_preset().replace(**vehicle_changes)
+    damper = damper_base.replace(**damper_changes)
+    vehicle = vehicle_base.replace(**vehicle_changes)
     car: QuarterCar = make_car(vehicle, damper, plan.fidelity)
     speed = plan.speed_kmh / 3.6
     road = envelope(iso8608_road(plan.road_class, speed * plan.duration + 10.0, seed=plan.seed), 0.2)

@@ -34,9 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import spearmanr
 
-from damper import preset
 from damper.parameters import ParameterError
-from envs import vehicle_preset
 
 from .sweep import SweepPlan, _check_names
 
@@ -124,7 +122,8 @@ def plan_monte_carlo(distributions: list[dict], samples: int, *, seed: int = 0, 
     columns = [_draw(d, samples, rng) for d in distributions]
     values = tuple(tuple(float(c[k]) for c in columns) for k in range(samples))
     names = tuple(d["name"] for d in distributions)
-    damper, vehicle = preset(), vehicle_preset()
+    plan = SweepPlan(names=names, values=values, seed=seed, **scenario)
+    damper, vehicle = plan.bases()
     for row in values:
         changes = {"damper": {}, "vehicle": {}}
         for name, v in zip(names, row):
@@ -135,7 +134,7 @@ def plan_monte_carlo(distributions: list[dict], samples: int, *, seed: int = 0, 
             vehicle.replace(**changes["vehicle"])
         except ParameterError as exc:
             raise ValueError(f"a drawn sample is not a valid parameter set ({exc}); narrow the distribution") from None
-    return SweepPlan(names=names, values=values, seed=seed, **scenario)
+    return plan
 
 
 def statistics(rows: list[dict], figure: str) -> dict:

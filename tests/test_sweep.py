@@ -71,3 +71,17 @@ def test_sweep_cli_writes_the_tradeoff(tmp_path, capsys):
                  "--speed", "50", "--workers", "2", "--out", str(out)]) == 0
     assert "Pareto front" in capsys.readouterr().out
     assert (out / "tradeoff.png").stat().st_size > 10_000 and (out / "summary.json").is_file()
+
+
+def test_sweep_starts_from_a_given_damper_file(tmp_path, capsys):
+    import json
+
+    from damper import preset, save_parameters
+
+    base = save_parameters(preset().replace(**{"gas.charge_pressure": 6.5e5}), tmp_path / "base.toml")
+    out = tmp_path / "o"
+    assert main(["sweep", "--param", "damper.friction.coulomb_force=20:60:2", "--damper", str(base),
+                 "--duration", "4", "--speed", "50", "--workers", "1", "--out", str(out)]) == 0
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["damper_base"]["gas"]["charge_pressure"] == 6.5e5
+    assert plan["vehicle_base"]["masses"]["sprung"] == 310.0
