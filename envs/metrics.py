@@ -23,6 +23,7 @@ from scipy.linalg import expm
 __all__ = [
     "COMFORT_REACTIONS",
     "WEIGHTINGS",
+    "basic_method_valid",
     "comfort_reaction",
     "crest_factor",
     "damper_work",
@@ -161,25 +162,40 @@ def crest_factor(weighted_acceleration: np.ndarray) -> float:
 
 
 COMFORT_REACTIONS = (
-    (0.315, "not uncomfortable"),
-    (0.63, "a little uncomfortable"),
-    (1.0, "fairly uncomfortable"),
-    (1.6, "uncomfortable"),
-    (2.5, "very uncomfortable"),
-    (math.inf, "extremely uncomfortable"),
+    (0.0, 0.315, "not uncomfortable"),
+    (0.315, 0.63, "a little uncomfortable"),
+    (0.5, 1.0, "fairly uncomfortable"),
+    (0.8, 1.6, "uncomfortable"),
+    (1.25, 2.5, "very uncomfortable"),
+    (2.0, math.inf, "extremely uncomfortable"),
 )
-"""ISO 2631-1 Annex C reactions by upper a_w [m/s^2]. The standard's bands overlap
-(0.315-0.63, 0.5-1, 0.8-1.6, 1.25-2.5, > 2); these upper limits are the bands' upper edges."""
+"""ISO 2631-1 Annex C: likely reactions by a_w band [m/s^2]; the standard's bands overlap."""
 
 
 def comfort_reaction(aw: float) -> str:
-    """Likely reaction to a weighted RMS acceleration (ISO 2631-1 Annex C)."""
+    """Likely reaction to a weighted RMS acceleration (ISO 2631-1 Annex C).
+
+    Where the standard's bands overlap, both reactions are given, e.g. 0.55 m/s^2 is
+    "a little / fairly uncomfortable".
+    """
     if not (math.isfinite(aw) and aw >= 0.0):
         raise ValueError(f"a_w = {aw!r} m/s^2 must be finite and >= 0")
-    for limit, label in COMFORT_REACTIONS:
-        if aw < limit:
-            return label
-    return COMFORT_REACTIONS[-1][1]
+    labels = [label for lo, hi, label in COMFORT_REACTIONS if lo <= aw < hi]
+    if len(labels) == 1:
+        return labels[0]
+    first, second = labels[0], labels[1]
+    common = " uncomfortable"
+    if first.endswith(common) and second.endswith(common) and first != "fairly uncomfortable":
+        return f"{first[: -len(common)]} / {second}"
+    return f"{first} / {second}"
+
+
+def basic_method_valid(aw: float, mtvv: float, vdv_value: float, crest: float, duration: float) -> bool:
+    """ISO 2631-1 6.2: the basic method (a_w) suffices for crest factors up to 9 unless
+    MTVV / a_w > 1.5 or VDV / (a_w T^(1/4)) > 1.75, which call for the additional methods."""
+    if aw <= 0.0:
+        return True
+    return crest <= 9.0 and mtvv / aw <= 1.5 and vdv_value / (aw * duration**0.25) <= 1.75
 
 
 def dynamic_load_coefficient(tyre_force: np.ndarray, static_force: float) -> float:
@@ -310,12 +326,17 @@ def ride_summary(run, vehicle, *, skip: float = 0.0) -> dict:
     aw = float(np.sqrt(np.mean(aw_signal**2)))
     mtvv = float(running_rms(aw_signal, dt).max())
     fraction, count = lift_off(run.tyre_force[keep])
+    vdv_value = vdv(aw_signal, dt)
+    crest = crest_factor(aw_signal)
+    valid = basic_method_valid(aw, mtvv, vdv_value, crest, aw_signal.size * dt)
     out = {
         "a_w_m_s2": aw,
-        "vdv_m_s1_75": vdv(aw_signal, dt),
+        "vdv_m_s1_75": vdv_value,
         "mtvv_m_s2": mtvv,
-        "crest_factor": crest_factor(aw_signal),
-        "comfort": comfort_reaction(aw),
+        "crest_factor": crest,
+        "basic_method_valid": valid,
+        # the a_w reaction; where the basic method is not enough (shocks), MTVV and VDV rule
+        "comfort": comfort_reaction(aw) + ("" if valid else " (a_w understates: see VDV, MTVV)"),
         "rms_body_acceleration_m_s2": float(np.sqrt(np.mean(run.body_acceleration[keep] ** 2))),
         "dlc": dynamic_load_coefficient(run.tyre_force[keep], run.static_tyre_force),
         "min_tyre_load_N": float(run.tyre_force[keep].min()),

@@ -153,10 +153,13 @@ class BumpWriter:
         self._rows.append(row)
         self._csv.rows([[row[c] for c in COLUMNS]])
 
-    def finish(self, cases: list[BumpCase] | None, settings: dict, interrupted: bool = False) -> list[Path]:
+    def finish(self, cases: list[BumpCase] | None, settings: dict, interrupted: bool = False,
+               error: str | None = None) -> list[Path]:
         self._csv.close()
-        write_json(self.out_dir / "summary.json", {"settings": settings, "cases": self._rows,
-                                                   "interrupted": interrupted})
+        summary = {"settings": settings, "cases": self._rows, "interrupted": interrupted}
+        if error is not None:
+            summary["error"] = error
+        write_json(self.out_dir / "summary.json", summary)
         files = [self._csv.path, self.out_dir / "summary.json"]
         if cases:
             import matplotlib

@@ -204,8 +204,8 @@ def _run_ride(args) -> int:
         writer.finish(None, interrupted=True)
         print(f"qcar ride: interrupted; finished cases are in {args.out}", file=sys.stderr)
         return 130
-    except BaseException:
-        writer.finish(None, interrupted=True)
+    except Exception as exc:
+        writer.finish(None, error=str(exc))
         raise
     files = writer.finish(result)
     print(f"vehicle {vehicle.name}, damper {result.settings['damper']} ({args.fidelity})")
@@ -230,8 +230,21 @@ def _add_vehicle_options(p: argparse.ArgumentParser) -> None:
                         help="shipped vehicle parameter set")
     source.add_argument("--vehicle", type=Path, metavar="FILE.toml",
                         help="vehicle parameter file in SI units (see envs/presets/passenger_car.toml)")
-    p.add_argument("--contact-length", type=float, default=0.2, metavar="M",
+    p.add_argument("--contact-length", type=_nonnegative("m"), default=0.2, metavar="M",
                    help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
+
+
+def _nonnegative(unit: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a number [{unit}]") from None
+        if not (math.isfinite(value) and value >= 0.0):
+            raise argparse.ArgumentTypeError(f"{value!r} must be finite and >= 0 [{unit}]")
+        return value
+
+    return parse
 
 
 def _load_vehicle(args):
@@ -293,8 +306,8 @@ def _run_bump(args) -> int:
         writer.finish(None, settings, interrupted=True)
         print(f"qcar bump: interrupted; finished cases are in {args.out}", file=sys.stderr)
         return 130
-    except BaseException:
-        writer.finish(None, settings, interrupted=True)
+    except Exception as exc:
+        writer.finish(None, settings, error=str(exc))
         raise
     files = writer.finish(cases, settings)
     print(f"{'event':>12} {'height':>7} {'speed':>6} {'a_peak':>7} {'a_p2p':>7} {'settle':>7} {'F_t min':>8} "
@@ -351,8 +364,8 @@ def _run_road(args) -> int:
         writer.finish(None, settings, interrupted=True)
         print(f"qcar road: interrupted; finished cases are in {args.out}", file=sys.stderr)
         return 130
-    except BaseException:
-        writer.finish(None, settings, interrupted=True)
+    except Exception as exc:
+        writer.finish(None, settings, error=str(exc))
         raise
     files = writer.finish(cases, settings)
     print(f"{'class':>5} {'speed':>6} {'a_w':>6} {'VDV':>6} {'DLC':>6} {'lift-off':>8} {'stroke':>7}  comfort")
@@ -404,8 +417,8 @@ def _run_freq(args) -> int:
         writer.finish(None, settings, interrupted=True)
         print(f"qcar freq: interrupted; finished points are in {args.out}", file=sys.stderr)
         return 130
-    except BaseException:
-        writer.finish(None, settings, interrupted=True)
+    except Exception as exc:
+        writer.finish(None, settings, error=str(exc))
         raise
     files = writer.finish(points, settings)
     print(f"{'road':>6} {'f':>6} {'a_b/z_r':>9} {'ref':>9} {'x/z_r':>7} {'ref':>7} {'F_t/z_r':>9} {'ref':>9}")
@@ -458,8 +471,10 @@ def _sweep_parser(sub) -> None:
     p.add_argument("--speed", type=_positive("km/h"), default=80.0, metavar="KMH", help="speed [km/h]")
     p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S", help="simulated time per case [s]")
     p.add_argument("--seed", type=int, default=0, help="seed of the road and of the Latin hypercube")
-    p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static"),
-                   help="damper model of every case")
+    p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static", "linear"),
+                   help="damper model of every case (linear: 1500 / 600 N s/m, for vehicle sweeps)")
+    p.add_argument("--contact-length", type=_nonnegative("m"), default=0.2, metavar="M",
+                   help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
     _add_base_options(p)
     p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
     p.add_argument("--out", type=Path, default=Path("results/sweep"), metavar="DIR",
@@ -482,7 +497,8 @@ def _run_sweep(args) -> int:
         raise ValueError(f"--workers {args.workers}: must be >= 1")
     ranges = [parse_range(text) for text in args.param]
     plan = make_plan(ranges, samples=args.lhs, seed=args.seed, road_class=args.road_class.upper(),
-                     speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity, **_bases(args))
+                     speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity,
+                     contact_length=args.contact_length, **_bases(args))
     _check_out(args.out)
     try:
         rows = run_sweep(plan, args.out, workers=args.workers)
@@ -534,6 +550,8 @@ def _uncertainty_parser(sub) -> None:
     p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S", help="simulated time per sample [s]")
     p.add_argument("--seed", type=int, default=0, help="seed of the draws and of the road")
     p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static"), help="damper model")
+    p.add_argument("--contact-length", type=_nonnegative("m"), default=0.2, metavar="M",
+                   help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
     _add_base_options(p)
     p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
     p.add_argument("--out", type=Path, default=Path("results/uncertainty"), metavar="DIR",
@@ -552,9 +570,12 @@ def _run_uncertainty(args) -> int:
     if args.duration <= 3.0:
         raise ValueError(f"--duration {args.duration!r} s must be > 3 s (the first 2 s are left out)")
     distributions, file_samples = load_distributions(args.distributions)
-    samples = args.samples or file_samples or 64
+    if args.samples is not None and args.samples < 2:
+        raise ValueError(f"--samples {args.samples}: must be >= 2")
+    samples = args.samples if args.samples is not None else (file_samples or 64)
     plan = plan_monte_carlo(distributions, samples, seed=args.seed, road_class=args.road_class.upper(),
-                            speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity, **_bases(args))
+                            speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity,
+                     contact_length=args.contact_length, **_bases(args))
     _check_out(args.out)
     try:
         rows = run_sweep(plan, args.out, workers=args.workers)
@@ -623,11 +644,18 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.run(args)
+    except KeyboardInterrupt:  # also while writing the summary or drawing
+        print(f"qcar {args.command}: interrupted; what had finished is in {getattr(args, 'out', '.')}",
+              file=sys.stderr)
+        return 130
     except (ParameterError, ValueError, TypeError, OSError) as exc:
         print(f"qcar {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:  # the damper model did not converge
         print(f"qcar {args.command}: failed: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # a last resort: one line, never a traceback
+        print(f"qcar {args.command}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
 
 

@@ -164,10 +164,13 @@ class FreqWriter:
         self._rows.append(dict(zip(COLUMNS, row)))
         self._csv.rows([row])
 
-    def finish(self, points: list[FreqPoint] | None, settings: dict, interrupted: bool = False) -> list[Path]:
+    def finish(self, points: list[FreqPoint] | None, settings: dict, interrupted: bool = False,
+               error: str | None = None) -> list[Path]:
         self._csv.close()
-        write_json(self.out_dir / "summary.json", {"settings": settings, "points": self._rows,
-                                                   "interrupted": interrupted})
+        summary = {"settings": settings, "points": self._rows, "interrupted": interrupted}
+        if error is not None:
+            summary["error"] = error
+        write_json(self.out_dir / "summary.json", summary)
         files = [self._csv.path, self.out_dir / "summary.json"]
         if points:
             import matplotlib

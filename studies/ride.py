@@ -189,6 +189,7 @@ def plot_ride(result: RideResult, axes=None):
 
 
 COLUMNS = ["case", "road", "speed_km_h", "iri_m_km", "a_w_m_s2", "vdv_m_s1_75", "mtvv_m_s2", "crest_factor",
+           "basic_method_valid",
            "rms_body_acceleration_m_s2", "dlc", "min_tyre_load_N", "lift_off_fraction", "lift_off_count",
            "rms_stroke_m", "mean_stroke_m", "std_stroke_m", "peak_compression_m", "peak_rebound_m", "bump_stop_contacts", "damper_energy_J",
            "damper_mean_power_W", "peak_rebound_force_N", "peak_compression_force_N", "comfort"]
@@ -213,11 +214,13 @@ class RideWriter:
         self._rows.append(row)
         self._csv.rows([[row[c] for c in COLUMNS]])
 
-    def finish(self, result: RideResult | None, interrupted: bool = False) -> list[Path]:
+    def finish(self, result: RideResult | None, interrupted: bool = False, error: str | None = None) -> list[Path]:
         self._csv.close()
         files = [self._csv.path]
         summary = result.summary() if result is not None else {"cases": self._rows}
         summary["interrupted"] = interrupted
+        if error is not None:
+            summary["error"] = error
         write_json(self.out_dir / "summary.json", summary)
         files.append(self.out_dir / "summary.json")
         if result is not None:

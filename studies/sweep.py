@@ -45,13 +45,15 @@ class SweepPlan:
     duration: float = 20.0
     seed: int = 0
     fidelity: str = "dynamic"
+    contact_length: float = 0.2  # tyre enveloping [m]; 0: point contact
     damper_base: dict | None = None  # the damper every case varies (nested dict); None: the preset
     vehicle_base: dict | None = None  # likewise the vehicle
 
     def as_dict(self) -> dict:
         return {"names": list(self.names), "values": [list(v) for v in self.values], "road_class": self.road_class,
                 "speed_km_h": self.speed_kmh, "duration_s": self.duration, "seed": self.seed,
-                "fidelity": self.fidelity, "damper_base": self.damper_base, "vehicle_base": self.vehicle_base}
+                "fidelity": self.fidelity, "contact_length_m": self.contact_length, "damper_base": self.damper_base,
+                "vehicle_base": self.vehicle_base}
 
     def bases(self):
         """The damper and vehicle parameter sets the cases start from."""
@@ -78,10 +80,10 @@ def parse_range(text: str) -> tuple[str, float, float, int | None]:
         count = int(parts[2]) if len(parts) == 3 else None
     except ValueError:
         raise ValueError(f"sweep parameter {name!r}: range {spec!r} is not numbers") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
-        raise ValueError(f"sweep parameter {name!r}: empty or invalid range {lo!r} ... {hi!r}")
-    if count is not None and count < 1:
-        raise ValueError(f"sweep parameter {name!r}: count {count} must be >= 1")
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not hi > lo:
+        raise ValueError(f"sweep parameter {name!r}: empty or invalid range {lo!r} ... {hi!r} (need LOW < HIGH)")
+    if count is not None and count < 2:
+        raise ValueError(f"sweep parameter {name!r}: count {count} must be >= 2 (both ends of the range)")
     return name.strip(), lo, hi, count
 
 
@@ -93,7 +95,10 @@ def _check_names(names) -> None:
             raise ValueError(f"sweep parameter {name!r}: must start with 'damper.' or 'vehicle.'")
         base = damper if kind == "damper" else vehicle
         try:
-            base.replace(**{field: _probe(base, field)})
+            value = _probe(base, field)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"'{field}' is not a number and cannot be swept")
+            base.replace(**{field: value})
         except ParameterError as exc:
             raise ValueError(f"sweep parameter {name!r}: {exc}") from None
 
@@ -152,7 +157,9 @@ def _run_case(plan: SweepPlan, index: int) -> dict:
     vehicle = vehicle_base.replace(**vehicle_changes)
     car: QuarterCar = make_car(vehicle, damper, plan.fidelity)
     speed = plan.speed_kmh / 3.6
-    road = envelope(iso8608_road(plan.road_class, speed * plan.duration + 10.0, seed=plan.seed), 0.2)
+    road = iso8608_road(plan.road_class, speed * plan.duration + 10.0, seed=plan.seed)
+    if plan.contact_length > 0.0:
+        road = envelope(road, plan.contact_length)
     figures = ride_summary(car.run(road, speed, plan.duration, record_pressures=False), vehicle, skip=2.0)
     return {"case": index, **dict(zip(plan.names, plan.values[index])), **{k: figures[k] for k in FIGURES}}
 
@@ -168,11 +175,20 @@ def pareto_front(aw: np.ndarray, dlc: np.ndarray) -> np.ndarray:
     return np.array(front, dtype=int)
 
 
-def _done_cases(path: Path) -> dict[int, dict]:
+def _done_cases(path: Path, columns: list[str]) -> dict[int, dict]:
+    """Complete rows of an earlier run; the file is rewritten without a row cut short by a
+    hard kill, so appending goes on from a clean line."""
     if not path.is_file():
         return {}
     with open(path, newline="", encoding="utf-8") as fh:
-        return {int(row["case"]): row for row in csv.DictReader(fh) if row.get("case", "").isdigit()}
+        rows = list(csv.DictReader(fh))
+    complete = [r for r in rows if r.get("case", "").isdigit() and all(r.get(c) not in (None, "") for c in columns)]
+    if len(complete) != len(rows) or not path.read_text(encoding="utf-8").endswith("\n"):
+        with open(path, "w", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=columns)
+            writer.writeheader()
+            writer.writerows({c: r[c] for c in columns} for r in complete)
+    return {int(r["case"]): r for r in complete}
 
 
 def run_sweep(plan: SweepPlan, out_dir: Path, *, workers: int | None = None,
@@ -195,8 +211,8 @@ def run_sweep(plan: SweepPlan, out_dir: Path, *, workers: int | None = None,
     else:
         write_json(plan_path, plan.as_dict())
     results_path = out_dir / "results.csv"
-    done = _done_cases(results_path)
     columns = ["case", *plan.names, *FIGURES]
+    done = _done_cases(results_path, columns)
     if done:
         writer = CsvAppender.reopen(results_path)
     else:

@@ -20,8 +20,9 @@ ISO_TABLE = {
 @pytest.mark.parametrize("kind", ["Wk", "Wd"])
 def test_weighting_matches_the_standards_table(kind):
     for f, factor in ISO_TABLE[kind].items():
-        # the table is rounded to 3 significant figures (and its frequencies are nominal)
-        assert 1000 * abs(weighting_response(f, kind)) == pytest.approx(factor, rel=6e-3, abs=1.0), f
+        # the table is rounded to 3 significant figures and quoted at the nominal one-third-
+        # octave frequencies: within 0.4 % up to 31.5 Hz, 1.25 % at the Wd end (63-80 Hz)
+        assert 1000 * abs(weighting_response(f, kind)) == pytest.approx(factor, rel=4e-3 if f < 40 else 1.3e-2), f
 
 
 @pytest.mark.parametrize("kind", ["Wk", "Wd"])
@@ -62,11 +63,14 @@ def test_running_rms_mtvv_vdv_and_crest_factor_of_a_sine():
 
 
 def test_comfort_reactions_of_annex_c():
+    # the standard's bands overlap; an a_w in an overlap gets both reactions
     assert comfort_reaction(0.2) == "not uncomfortable"
-    assert comfort_reaction(0.5) == "a little uncomfortable"
-    assert comfort_reaction(0.9) == "fairly uncomfortable"
-    assert comfort_reaction(1.2) == "uncomfortable"
-    assert comfort_reaction(2.0) == "very uncomfortable"
+    assert comfort_reaction(0.4) == "a little uncomfortable"
+    assert comfort_reaction(0.55) == "a little / fairly uncomfortable"
+    assert comfort_reaction(0.7) == "fairly uncomfortable"
+    assert comfort_reaction(0.9) == "fairly uncomfortable / uncomfortable"
+    assert comfort_reaction(1.4) == "uncomfortable / very uncomfortable"
+    assert comfort_reaction(2.2) == "very / extremely uncomfortable"
     assert comfort_reaction(3.0) == "extremely uncomfortable"
     with pytest.raises(ValueError):
         comfort_reaction(-1.0)

@@ -22,7 +22,9 @@ def test_ride_study_files_and_table(tmp_path, capsys):
     assert set(rows[0]) == set(COLUMNS)
     for r in rows:
         for key in COLUMNS[2:-1]:
-            assert math.isfinite(float(r[key])), (r["case"], key)
+            if key != "basic_method_valid":
+                assert math.isfinite(float(r[key])), (r["case"], key)
+        assert r["basic_method_valid"] in ("True", "False")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] is False and len(summary["cases"]) == 4
     png = (out / "ride.png").read_bytes()
@@ -40,7 +42,32 @@ def test_rougher_roads_are_less_comfortable_and_hold_worse():
 
 
 @pytest.mark.parametrize(("args", "message"), [(["--duration", "2"], "duration = 2.0 s must be"),
-                                               (["--contact-length", "-1"], "contact_length = -1.0")])
+                                               (["--contact-length", "-1"], "-1.0 must be finite and >= 0 [m]")])
 def test_ride_rejects_bad_settings(args, message, tmp_path, capsys):
-    assert main(["ride", "--out", str(tmp_path), *args]) == 2
+    try:
+        code = main(["ride", "--out", str(tmp_path), *args])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    assert code == 2
     assert message in capsys.readouterr().err
+
+
+def test_failed_run_records_the_error(tmp_path):
+    import json
+
+    assert main(["ride", "--duration", "2", "--out", str(tmp_path)]) == 2
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["interrupted"] is False and "duration = 2.0 s" in summary["error"]
+
+
+@pytest.mark.parametrize("args", [["ride", "--duration", "0"], ["sweep", "--param", "damper.gas.volumes=1:2:2"],
+                                  ["uncertainty", "missing.toml"], ["bump", "--events", "ramp"]])
+def test_bad_input_from_the_command_line_is_one_line_without_traceback(args, tmp_path):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "studies.cli", *args, "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 2
+    # one error line (argparse's own errors come after its usage lines), never a traceback
+    assert "Traceback" not in done.stderr and "error:" in done.stderr.strip().splitlines()[-1], done.stderr

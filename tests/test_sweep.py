@@ -40,6 +40,12 @@ def test_grid_sweep_runs_in_parallel_and_resumes(tmp_path):
     by_case = {r["case"]: r for r in again}
     for r in first:  # the same figures whether run first or resumed (deterministic cases)
         assert float(by_case[r["case"]]["a_w_m_s2"]) == pytest.approx(float(r["a_w_m_s2"]), rel=1e-12)
+    # a hard kill mid-row: a row cut short is dropped and rerun
+    text = (out / "results.csv").read_text()
+    (out / "results.csv").write_text(text[: text.rindex("\n", 0, len(text) - 1) + 1] + "3,5000")
+    rows = run_sweep(plan, out, workers=1, progress=messages.append)
+    assert "3 already done, 1 to run" in messages[-2] and sorted(int(r["case"]) for r in rows) == [0, 1, 2, 3]
+    assert len(_rows(out / "results.csv")) == 4
     with pytest.raises(ValueError, match="different sweep"):
         run_sweep(make_plan([parse_range("damper.gas.charge_pressure=3e5:8e5:2")], duration=4.0), out)
 
@@ -57,6 +63,8 @@ def test_latin_hypercube_covers_each_range_once_per_stratum():
     ("param", "message"),
     [("damper.gas.volumes=1:2:2", "unknown"), ("gas.volume=1e-4:2e-4:2", "must start with 'damper.'"),
      ("damper.gas.volume=2e-4:1e-4:2", "empty or invalid range"), ("damper.gas.volume=1e-4:2e-4:0", "count 0"),
+     ("damper.gas.volume=1e-4:1e-4:3", "need LOW < HIGH"), ("damper.gas.volume=1e-4:2e-4:1", "count 1"),
+     ("damper.name=1:2:2", "not a number"),
      ("damper.gas.volume", "NAME=LOW:HIGH")],
 )
 def test_bad_sweep_parameters_are_clear_errors(param, message, tmp_path, capsys):
