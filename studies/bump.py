@@ -11,7 +11,7 @@ import numpy as np
 
 from damper import DamperParameters, make_damper
 from envs import EVENTS, QuarterCar, default_event, envelope, event_road, vehicle_preset
-from envs.metrics import event_metrics, lift_off, vdv, weighted, working_space
+from envs.metrics import event_metrics, international_roughness_index, lift_off, vdv, weighted, working_space
 from envs.vehicle import VehicleParameters
 
 from ._output import CsvAppender, write_json
@@ -52,7 +52,7 @@ class BumpCase:
                 "speed_km_h": round(3.6 * self.speed, 6), **self.figures}
 
 
-COLUMNS = ["event", "height_mm", "length_m", "speed_km_h", "peak_acceleration_m_s2",
+COLUMNS = ["event", "height_mm", "length_m", "speed_km_h", "iri_m_km", "peak_acceleration_m_s2",
            "peak_to_peak_acceleration_m_s2", "settling_time_s", "vdv_m_s1_75", "min_tyre_load_N",
            "lift_off_fraction", "lift_off_count", "peak_compression_m", "peak_rebound_m", "bump_stop_contacts",
            "peak_rebound_force_N", "peak_compression_force_N"]
@@ -98,6 +98,8 @@ def run_bump(
                 raise ValueError(f"speed {speed_kmh!r} km/h: too fast for the {road.length:g} m test road")
             run = car.run(felt, speed, duration)
             figures = event_metrics(run.body_acceleration, run.dt, event_end=event_end)
+            driven = road.distance <= speed * duration
+            figures["iri_m_km"] = international_roughness_index(road.distance[driven], road.height[driven])
             figures["vdv_m_s1_75"] = vdv(weighted(run.body_acceleration, run.dt), run.dt)
             figures["min_tyre_load_N"] = float(run.tyre_force.min())
             figures["lift_off_fraction"], figures["lift_off_count"] = lift_off(run.tyre_force)

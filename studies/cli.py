@@ -368,11 +368,11 @@ def _run_road(args) -> int:
         writer.finish(None, settings, error=str(exc))
         raise
     files = writer.finish(cases, settings)
-    print(f"{'class':>5} {'speed':>6} {'a_w':>6} {'VDV':>6} {'DLC':>6} {'lift-off':>8} {'stroke':>7}  comfort")
-    print(f"{'':>5} {'km/h':>6} {'m/s2':>6} {'':>6} {'-':>6} {'% time':>8} {'mm rms':>7}")
+    print(f"{'class':>5} {'speed':>6} {'IRI':>6} {'a_w':>6} {'VDV':>6} {'DLC':>6} {'lift-off':>8} {'stroke':>7}  comfort")
+    print(f"{'':>5} {'km/h':>6} {'m/km':>6} {'m/s2':>6} {'':>6} {'-':>6} {'% time':>8} {'mm rms':>7}")
     for c in cases:
         f = c.figures
-        print(f"{c.road_class:>5} {3.6 * c.speed:6.0f} {f['a_w_m_s2']:6.3f} {f['vdv_m_s1_75']:6.3f} {f['dlc']:6.3f} "
+        print(f"{c.road_class:>5} {3.6 * c.speed:6.0f} {c.iri:6.2f} {f['a_w_m_s2']:6.3f} {f['vdv_m_s1_75']:6.3f} {f['dlc']:6.3f} "
               f"{100 * f['lift_off_fraction']:8.2f} {1e3 * f['rms_stroke_m']:7.1f}  {f['comfort']}")
     print(f"\nwrote {len(files)} files to {args.out}")
     return 0
@@ -509,7 +509,9 @@ def _run_sweep(args) -> int:
     aw = np.array([float(r["a_w_m_s2"]) for r in rows])
     dlc = np.array([float(r["dlc"]) for r in rows])
     front = pareto_front(aw, dlc)
-    write_json(args.out / "summary.json", {"plan": plan.as_dict(), "pareto_front": [
+    from studies.sweep import road_iri
+
+    write_json(args.out / "summary.json", {"plan": plan.as_dict(), "road_iri_m_km": road_iri(plan), "pareto_front": [
         {k: (float(v) if k != "case" else int(v)) for k, v in rows[i].items()} for i in front]})
     import matplotlib
 
@@ -583,7 +585,9 @@ def _run_uncertainty(args) -> int:
         print(f"qcar uncertainty: interrupted; finished samples are in {args.out}/results.csv (run again to resume)",
               file=sys.stderr)
         return 130
-    summary = {"plan": plan.as_dict(), "distributions": distributions}
+    from studies.sweep import road_iri
+
+    summary = {"plan": plan.as_dict(), "road_iri_m_km": road_iri(plan), "distributions": distributions}
     for figure in ("a_w_m_s2", "dlc"):
         summary[figure] = {"statistics": statistics(rows, figure),
                            "ranking": [{"parameter": n, "spearman": r} for n, r in

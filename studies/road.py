@@ -12,7 +12,7 @@ from scipy.signal import welch
 
 from damper import DamperParameters
 from envs import ISO8608_CLASSES, envelope, iso8608_road
-from envs.metrics import ride_summary
+from envs.metrics import international_roughness_index, ride_summary
 from envs.vehicle import VehicleParameters
 
 from ._output import CsvAppender, write_json
@@ -30,6 +30,7 @@ class RoadCase:
 
     road_class: str
     speed: float
+    iri: float  # of the driven road [m/km]
     figures: dict
     frequency: np.ndarray = field(repr=False)
     acceleration_psd: np.ndarray = field(repr=False)
@@ -37,11 +38,11 @@ class RoadCase:
 
     def row(self) -> dict:
         f = self.figures
-        return {"road_class": self.road_class, "speed_km_h": round(3.6 * self.speed, 6),
+        return {"road_class": self.road_class, "speed_km_h": round(3.6 * self.speed, 6), "iri_m_km": self.iri,
                 **{k: v for k, v in f.items() if k != "comfort"}, "comfort": f["comfort"]}
 
 
-COLUMNS = ["road_class", "speed_km_h", "a_w_m_s2", "vdv_m_s1_75", "mtvv_m_s2", "crest_factor",
+COLUMNS = ["road_class", "speed_km_h", "iri_m_km", "a_w_m_s2", "vdv_m_s1_75", "mtvv_m_s2", "crest_factor",
            "basic_method_valid",
            "rms_body_acceleration_m_s2", "dlc", "min_tyre_load_N", "lift_off_fraction", "lift_off_count",
            "rms_stroke_m", "mean_stroke_m", "std_stroke_m", "peak_compression_m", "peak_rebound_m", "bump_stop_contacts", "damper_energy_J",
@@ -85,7 +86,9 @@ def run_road(
             keep = run.time >= _SKIP
             f, pa = welch(run.body_acceleration[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
             _, pf = welch(run.tyre_force[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
-            case = RoadCase(road_class=str(cls).upper(), speed=speed,
+            driven = road.distance <= speed * duration
+            iri = international_roughness_index(road.distance[driven], road.height[driven])
+            case = RoadCase(road_class=str(cls).upper(), speed=speed, iri=iri,
                             figures=ride_summary(run, car.vehicle, skip=_SKIP), frequency=f,
                             acceleration_psd=pa, tyre_load_psd=pf)
             out.append(case)

@@ -164,6 +164,15 @@ def _run_case(plan: SweepPlan, index: int) -> dict:
     return {"case": index, **dict(zip(plan.names, plan.values[index])), **{k: figures[k] for k in FIGURES}}
 
 
+def road_iri(plan: SweepPlan) -> float:
+    """IRI of the road every case of the plan drives [m/km]."""
+    from envs import iso8608_road
+    from envs.metrics import international_roughness_index
+
+    road = iso8608_road(plan.road_class, plan.speed_kmh / 3.6 * plan.duration + 10.0, seed=plan.seed)
+    return international_roughness_index(road.distance, road.height)
+
+
 def pareto_front(aw: np.ndarray, dlc: np.ndarray) -> np.ndarray:
     """Indices of the cases no other case beats in both a_w and DLC, sorted by a_w."""
     order = np.lexsort((dlc, aw))
