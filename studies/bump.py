@@ -14,7 +14,7 @@ from envs import EVENTS, QuarterCar, default_event, envelope, event_road, vehicl
 from envs.metrics import event_metrics, international_roughness_index, lift_off, vdv, weighted, working_space
 from envs.vehicle import VehicleParameters
 
-from ._output import CsvAppender, write_json
+from ._output import StudyWriter
 
 __all__ = ["BumpCase", "make_car", "plot_bump", "run_bump"]
 
@@ -137,42 +137,16 @@ def plot_bump(cases: list[BumpCase], axes=None):
     return axes
 
 
-class BumpWriter:
+class BumpWriter(StudyWriter):
     """``results.csv`` a row per finished case; ``summary.json`` and ``bump.png`` at the end."""
 
-    OUTPUTS = ("results.csv", "summary.json", "bump.png")
-
     def __init__(self, out_dir: Path) -> None:
-        self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        for name in self.OUTPUTS:
-            (self.out_dir / name).unlink(missing_ok=True)
-        self._csv = CsvAppender(self.out_dir / "results.csv", COLUMNS)
-        self._rows = []
+        super().__init__(out_dir, COLUMNS, ("bump.png",))
 
     def case(self, case: BumpCase) -> None:
-        row = case.row()
-        self._rows.append(row)
-        self._csv.rows([[row[c] for c in COLUMNS]])
+        self.add(case.row())
 
     def finish(self, cases: list[BumpCase] | None, settings: dict, interrupted: bool = False,
                error: str | None = None) -> list[Path]:
-        self._csv.close()
-        summary = {"settings": settings, "cases": self._rows, "interrupted": interrupted}
-        if error is not None:
-            summary["error"] = error
-        write_json(self.out_dir / "summary.json", summary)
-        files = [self._csv.path, self.out_dir / "summary.json"]
-        if cases:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
-
-            fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
-            plot_bump(cases, axes)
-            fig.tight_layout()
-            fig.savefig(self.out_dir / "bump.png", dpi=110)
-            plt.close(fig)
-            files.append(self.out_dir / "bump.png")
-        return files
+        figures = [("bump.png", (2, 1), (9, 6.5), lambda axes: plot_bump(cases, axes))] if cases else []
+        return super().finish({"settings": settings, "cases": self.rows}, figures, interrupted, error)

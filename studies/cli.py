@@ -452,6 +452,36 @@ def _bases(args) -> dict:
     return {"damper_base": to_dict(_load_damper(args)), "vehicle_base": dataclasses.asdict(_load_vehicle(args))}
 
 
+def _add_scenario_options(p: argparse.ArgumentParser, study: str, seed_help: str) -> None:
+    """The road, model, process and output options the sweep and the uncertainty study share."""
+    p.add_argument("--class", dest="road_class", default="C", help="ISO 8608 road class A-H")
+    p.add_argument("--speed", type=_positive("km/h"), default=80.0, metavar="KMH", help="speed [km/h]")
+    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S", help="simulated time per case [s]")
+    p.add_argument("--seed", type=int, default=0, help=seed_help)
+    p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static", "linear"),
+                   help="damper model of every case (linear: 1500 / 600 N s/m, for vehicle parameters)")
+    p.add_argument("--contact-length", type=_nonnegative("m"), default=0.2, metavar="M",
+                   help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
+    _add_base_options(p)
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
+    p.add_argument("--out", type=Path, default=Path(f"results/{study}"), metavar="DIR",
+                   help="output folder; the same folder resumes the same study")
+
+
+def _scenario(args) -> dict:
+    """Check the shared scenario options; the keyword arguments of a SweepPlan."""
+    from envs import ISO8608_CLASSES
+
+    if args.road_class.upper() not in ISO8608_CLASSES:
+        raise ValueError(f"--class {args.road_class!r}: unknown ISO 8608 class (valid: A-H)")
+    if args.duration <= 3.0:
+        raise ValueError(f"--duration {args.duration!r} s must be > 3 s (the first 2 s are left out)")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers {args.workers}: must be >= 1")
+    return {"road_class": args.road_class.upper(), "speed_kmh": args.speed, "duration": args.duration,
+            "fidelity": args.fidelity, "contact_length": args.contact_length, **_bases(args)}
+
+
 def _sweep_parser(sub) -> None:
     p = sub.add_parser(
         "sweep", help="damper or vehicle parameters over a grid or Latin hypercube: comfort vs road holding",
@@ -467,38 +497,19 @@ def _sweep_parser(sub) -> None:
                    help="a parameter and its range in SI units; COUNT points for a grid (repeat for more)")
     p.add_argument("--lhs", type=int, default=None, metavar="N",
                    help="a Latin hypercube of N cases instead of the grid (COUNT is then ignored)")
-    p.add_argument("--class", dest="road_class", default="C", help="ISO 8608 road class A-H")
-    p.add_argument("--speed", type=_positive("km/h"), default=80.0, metavar="KMH", help="speed [km/h]")
-    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S", help="simulated time per case [s]")
-    p.add_argument("--seed", type=int, default=0, help="seed of the road and of the Latin hypercube")
-    p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static", "linear"),
-                   help="damper model of every case (linear: 1500 / 600 N s/m, for vehicle sweeps)")
-    p.add_argument("--contact-length", type=_nonnegative("m"), default=0.2, metavar="M",
-                   help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
-    _add_base_options(p)
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
-    p.add_argument("--out", type=Path, default=Path("results/sweep"), metavar="DIR",
-                   help="output folder; the same folder resumes the same sweep")
+    _add_scenario_options(p, "sweep", "seed of the road and of the Latin hypercube")
     p.set_defaults(run=_run_sweep)
 
 
 def _run_sweep(args) -> int:
     import numpy as np
 
-    from envs import ISO8608_CLASSES
     from studies._output import write_json
     from studies.sweep import make_plan, pareto_front, parse_range, plot_tradeoff, run_sweep
 
-    if args.road_class.upper() not in ISO8608_CLASSES:
-        raise ValueError(f"--class {args.road_class!r}: unknown ISO 8608 class (valid: A-H)")
-    if args.duration <= 3.0:
-        raise ValueError(f"--duration {args.duration!r} s must be > 3 s (the first 2 s are left out)")
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers {args.workers}: must be >= 1")
+    scenario = _scenario(args)
     ranges = [parse_range(text) for text in args.param]
-    plan = make_plan(ranges, samples=args.lhs, seed=args.seed, road_class=args.road_class.upper(),
-                     speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity,
-                     contact_length=args.contact_length, **_bases(args))
+    plan = make_plan(ranges, samples=args.lhs, seed=args.seed, **scenario)
     _check_out(args.out)
     try:
         rows = run_sweep(plan, args.out, workers=args.workers)
@@ -547,30 +558,16 @@ def _uncertainty_parser(sub) -> None:
     p.add_argument("distributions", type=Path, metavar="FILE.toml", help="the uncertain parameters")
     p.add_argument("--samples", type=int, default=None, metavar="N",
                    help="Monte-Carlo samples (default: the file's 'samples', else 64)")
-    p.add_argument("--class", dest="road_class", default="C", help="ISO 8608 road class A-H")
-    p.add_argument("--speed", type=_positive("km/h"), default=80.0, metavar="KMH", help="speed [km/h]")
-    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S", help="simulated time per sample [s]")
-    p.add_argument("--seed", type=int, default=0, help="seed of the draws and of the road")
-    p.add_argument("--fidelity", default="dynamic", choices=("dynamic", "quasi-static"), help="damper model")
-    p.add_argument("--contact-length", type=_nonnegative("m"), default=0.2, metavar="M",
-                   help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
-    _add_base_options(p)
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
-    p.add_argument("--out", type=Path, default=Path("results/uncertainty"), metavar="DIR",
-                   help="output folder; the same folder resumes the same study")
+    _add_scenario_options(p, "uncertainty", "seed of the draws and of the road")
     p.set_defaults(run=_run_uncertainty)
 
 
 def _run_uncertainty(args) -> int:
-    from envs import ISO8608_CLASSES
     from studies._output import write_json
     from studies.sweep import run_sweep
     from studies.uncertainty import load_distributions, plan_monte_carlo, rank_parameters, statistics
 
-    if args.road_class.upper() not in ISO8608_CLASSES:
-        raise ValueError(f"--class {args.road_class!r}: unknown ISO 8608 class (valid: A-H)")
-    if args.duration <= 3.0:
-        raise ValueError(f"--duration {args.duration!r} s must be > 3 s (the first 2 s are left out)")
+    scenario = _scenario(args)
     distributions, file_samples = load_distributions(args.distributions)
     if args.samples is not None and args.samples < 2:
         raise ValueError(f"--samples {args.samples}: must be >= 2")

@@ -21,7 +21,7 @@ from damper import DamperParameters
 from envs import RoadProfile
 from envs.vehicle import VehicleParameters
 
-from ._output import CsvAppender, write_json
+from ._output import StudyWriter
 from .bump import make_car
 
 __all__ = ["FreqPoint", "closed_form_transmissibility", "plot_freq", "run_freq"]
@@ -146,42 +146,17 @@ COLUMNS = ["amplitude_mm", "frequency_Hz", "body_acceleration_per_m_1_s2", "stro
            "reference_body_acceleration_per_m_1_s2", "reference_stroke_per_m", "reference_tyre_load_per_m_N_m"]
 
 
-class FreqWriter:
+class FreqWriter(StudyWriter):
     """``results.csv`` a row per finished point; ``summary.json`` and ``freq.png`` at the end."""
 
-    OUTPUTS = ("results.csv", "summary.json", "freq.png")
-
     def __init__(self, out_dir: Path) -> None:
-        self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        for name in self.OUTPUTS:
-            (self.out_dir / name).unlink(missing_ok=True)
-        self._csv = CsvAppender(self.out_dir / "results.csv", COLUMNS)
-        self._rows = []
+        super().__init__(out_dir, COLUMNS, ("freq.png",))
 
     def point(self, p: FreqPoint) -> None:
-        row = [1e3 * p.amplitude, p.frequency, p.body_acceleration, p.stroke, p.tyre_load, *p.reference]
-        self._rows.append(dict(zip(COLUMNS, row)))
-        self._csv.rows([row])
+        self.add(dict(zip(COLUMNS, [1e3 * p.amplitude, p.frequency, p.body_acceleration, p.stroke, p.tyre_load,
+                                     *p.reference])))
 
     def finish(self, points: list[FreqPoint] | None, settings: dict, interrupted: bool = False,
                error: str | None = None) -> list[Path]:
-        self._csv.close()
-        summary = {"settings": settings, "points": self._rows, "interrupted": interrupted}
-        if error is not None:
-            summary["error"] = error
-        write_json(self.out_dir / "summary.json", summary)
-        files = [self._csv.path, self.out_dir / "summary.json"]
-        if points:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
-
-            fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-            plot_freq(points, axes)
-            fig.tight_layout()
-            fig.savefig(self.out_dir / "freq.png", dpi=110)
-            plt.close(fig)
-            files.append(self.out_dir / "freq.png")
-        return files
+        figures = [("freq.png", (1, 3), (15, 4.2), lambda axes: plot_freq(points, axes))] if points else []
+        return super().finish({"settings": settings, "points": self.rows}, figures, interrupted, error)

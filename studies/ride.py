@@ -19,7 +19,7 @@ from envs import QuarterCar, default_event, envelope, event_road, iso8608_road, 
 from envs.metrics import international_roughness_index, ride_summary, weighted
 from envs.vehicle import VehicleParameters
 
-from ._output import CsvAppender, write_json
+from ._output import StudyWriter
 
 __all__ = ["DEFAULT_CASES", "RideCase", "RideResult", "plot_ride", "run_ride"]
 
@@ -195,44 +195,16 @@ COLUMNS = ["case", "road", "speed_km_h", "iri_m_km", "a_w_m_s2", "vdv_m_s1_75", 
            "damper_mean_power_W", "peak_rebound_force_N", "peak_compression_force_N", "comfort"]
 
 
-class RideWriter:
-    """Streams a ride run into ``out_dir``: ``results.csv`` a row per finished case, then
-    ``summary.json`` and ``ride.png``."""
-
-    OUTPUTS = ("results.csv", "summary.json", "ride.png")
+class RideWriter(StudyWriter):
+    """``results.csv`` a row per finished case; ``summary.json`` and ``ride.png`` at the end."""
 
     def __init__(self, out_dir: Path) -> None:
-        self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        for name in self.OUTPUTS:
-            (self.out_dir / name).unlink(missing_ok=True)
-        self._csv = CsvAppender(self.out_dir / "results.csv", COLUMNS)
-        self._rows = []
+        super().__init__(out_dir, COLUMNS, ("ride.png",))
 
     def case(self, case: RideCase) -> None:
-        row = case.row()
-        self._rows.append(row)
-        self._csv.rows([[row[c] for c in COLUMNS]])
+        self.add(case.row())
 
     def finish(self, result: RideResult | None, interrupted: bool = False, error: str | None = None) -> list[Path]:
-        self._csv.close()
-        files = [self._csv.path]
-        summary = result.summary() if result is not None else {"cases": self._rows}
-        summary["interrupted"] = interrupted
-        if error is not None:
-            summary["error"] = error
-        write_json(self.out_dir / "summary.json", summary)
-        files.append(self.out_dir / "summary.json")
-        if result is not None:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
-
-            fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-            plot_ride(result, axes)
-            fig.tight_layout()
-            fig.savefig(self.out_dir / "ride.png", dpi=110)
-            plt.close(fig)
-            files.append(self.out_dir / "ride.png")
-        return files
+        summary = result.summary() if result is not None else {"cases": self.rows}
+        figures = [("ride.png", (1, 3), (15, 4.2), lambda axes: plot_ride(result, axes))] if result else []
+        return super().finish(summary, figures, interrupted, error)

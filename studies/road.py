@@ -15,7 +15,7 @@ from envs import ISO8608_CLASSES, envelope, iso8608_road
 from envs.metrics import international_roughness_index, ride_summary
 from envs.vehicle import VehicleParameters
 
-from ._output import CsvAppender, write_json
+from ._output import StudyWriter
 from .bump import make_car
 
 __all__ = ["RoadCase", "plot_road_psd", "plot_road_speed", "run_road"]
@@ -137,44 +137,18 @@ def plot_road_speed(cases: list[RoadCase], axes=None):
     return axes
 
 
-class RoadWriter:
+class RoadWriter(StudyWriter):
     """``results.csv`` a row per finished case; ``summary.json``, ``road_psd.png`` and
     ``road_speed.png`` at the end."""
 
-    OUTPUTS = ("results.csv", "summary.json", "road_psd.png", "road_speed.png")
-
     def __init__(self, out_dir: Path) -> None:
-        self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        for name in self.OUTPUTS:
-            (self.out_dir / name).unlink(missing_ok=True)
-        self._csv = CsvAppender(self.out_dir / "results.csv", COLUMNS)
-        self._rows = []
+        super().__init__(out_dir, COLUMNS, ("road_psd.png", "road_speed.png"))
 
     def case(self, case: RoadCase) -> None:
-        row = case.row()
-        self._rows.append(row)
-        self._csv.rows([[row[c] for c in COLUMNS]])
+        self.add(case.row())
 
     def finish(self, cases: list[RoadCase] | None, settings: dict, interrupted: bool = False,
                error: str | None = None) -> list[Path]:
-        self._csv.close()
-        summary = {"settings": settings, "cases": self._rows, "interrupted": interrupted}
-        if error is not None:
-            summary["error"] = error
-        write_json(self.out_dir / "summary.json", summary)
-        files = [self._csv.path, self.out_dir / "summary.json"]
-        if cases:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
-
-            for name, draw in (("road_psd.png", plot_road_psd), ("road_speed.png", plot_road_speed)):
-                fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
-                draw(cases, axes)
-                fig.tight_layout()
-                fig.savefig(self.out_dir / name, dpi=110)
-                plt.close(fig)
-                files.append(self.out_dir / name)
-        return files
+        figures = [("road_psd.png", (1, 2), (12, 4.2), lambda axes: plot_road_psd(cases, axes)),
+                   ("road_speed.png", (1, 2), (12, 4.2), lambda axes: plot_road_speed(cases, axes))] if cases else []
+        return super().finish({"settings": settings, "cases": self.rows}, figures, interrupted, error)
