@@ -109,6 +109,21 @@ def _dyno_parser(sub) -> None:
     p.set_defaults(run=_run_dyno)
 
 
+def _stream(writer, compute, *finish_args):
+    """Run a study whose writer streams its rows: on Ctrl-C or an error the writer still
+    closes its files (marked interrupted, or with the error) before the exception goes on
+    to :func:`main`, which turns it into one line and an exit code."""
+    try:
+        result = compute()
+    except KeyboardInterrupt:
+        writer.finish(None, *finish_args, interrupted=True)
+        raise
+    except Exception as exc:
+        writer.finish(None, *finish_args, error=str(exc))
+        raise
+    return result, writer.finish(result, *finish_args)
+
+
 def _check_out(out: Path) -> None:
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -197,17 +212,9 @@ def _run_ride(args) -> int:
     _check_out(args.out)
     writer = RideWriter(args.out)
     started = time.perf_counter()
-    try:
-        result = run_ride(vehicle, damper_params, fidelity=args.fidelity, duration=args.duration, seed=args.seed,
-                          contact_length=args.contact_length, on_case=writer.case)
-    except KeyboardInterrupt:
-        writer.finish(None, interrupted=True)
-        print(f"qcar ride: interrupted; finished cases are in {args.out}", file=sys.stderr)
-        return 130
-    except Exception as exc:
-        writer.finish(None, error=str(exc))
-        raise
-    files = writer.finish(result)
+    result, files = _stream(writer, lambda: run_ride(
+        vehicle, damper_params, fidelity=args.fidelity, duration=args.duration, seed=args.seed,
+        contact_length=args.contact_length, on_case=writer.case))
     print(f"vehicle {vehicle.name}, damper {result.settings['damper']} ({args.fidelity})")
     print(f"{'case':>12} {'speed':>6} {'IRI':>6} {'a_w':>6} {'VDV':>6} {'DLC':>6} {'lift-off':>8} "
           f"{'stroke':>7}  comfort (ISO 2631-1 Annex C)")
@@ -298,18 +305,10 @@ def _run_bump(args) -> int:
     settings = {"events": args.events, "speeds_km_h": args.speeds, "height_mm": args.height,
                 "length_m": args.length, "fidelity": args.fidelity, "vehicle": vehicle.name,
                 "damper": damper_params.name, "contact_length_m": args.contact_length}
-    try:
-        cases = run_bump(vehicle, damper_params, fidelity=args.fidelity, events=args.events, speeds=args.speeds,
-                         height=None if args.height is None else 1e-3 * args.height, length=args.length,
-                         contact_length=args.contact_length, on_case=writer.case)
-    except KeyboardInterrupt:
-        writer.finish(None, settings, interrupted=True)
-        print(f"qcar bump: interrupted; finished cases are in {args.out}", file=sys.stderr)
-        return 130
-    except Exception as exc:
-        writer.finish(None, settings, error=str(exc))
-        raise
-    files = writer.finish(cases, settings)
+    cases, files = _stream(writer, lambda: run_bump(
+        vehicle, damper_params, fidelity=args.fidelity, events=args.events, speeds=args.speeds,
+        height=None if args.height is None else 1e-3 * args.height, length=args.length,
+        contact_length=args.contact_length, on_case=writer.case), settings)
     print(f"{'event':>12} {'height':>7} {'speed':>6} {'a_peak':>7} {'a_p2p':>7} {'settle':>7} {'F_t min':>8} "
           f"{'stroke':>7} {'stops':>5}")
     print(f"{'':>12} {'mm':>7} {'km/h':>6} {'m/s2':>7} {'m/s2':>7} {'s':>7} {'N':>8} {'mm':>7} {'':>5}")
@@ -356,18 +355,9 @@ def _run_road(args) -> int:
     settings = {"classes": args.classes, "speeds_km_h": args.speeds, "duration_s": args.duration,
                 "seed": args.seed, "fidelity": args.fidelity, "vehicle": vehicle.name, "damper": damper_params.name,
                 "contact_length_m": args.contact_length}
-    try:
-        cases = run_road(vehicle, damper_params, fidelity=args.fidelity, classes=args.classes, speeds=args.speeds,
-                         duration=args.duration, seed=args.seed, contact_length=args.contact_length,
-                         on_case=writer.case)
-    except KeyboardInterrupt:
-        writer.finish(None, settings, interrupted=True)
-        print(f"qcar road: interrupted; finished cases are in {args.out}", file=sys.stderr)
-        return 130
-    except Exception as exc:
-        writer.finish(None, settings, error=str(exc))
-        raise
-    files = writer.finish(cases, settings)
+    cases, files = _stream(writer, lambda: run_road(
+        vehicle, damper_params, fidelity=args.fidelity, classes=args.classes, speeds=args.speeds,
+        duration=args.duration, seed=args.seed, contact_length=args.contact_length, on_case=writer.case), settings)
     print(f"{'class':>5} {'speed':>6} {'IRI':>6} {'a_w':>6} {'VDV':>6} {'DLC':>6} {'lift-off':>8} {'stroke':>7}  comfort")
     print(f"{'':>5} {'km/h':>6} {'m/km':>6} {'m/s2':>6} {'':>6} {'-':>6} {'% time':>8} {'mm rms':>7}")
     for c in cases:
@@ -410,17 +400,9 @@ def _run_freq(args) -> int:
     kwargs = {} if args.frequencies is None else {"frequencies": args.frequencies}
     settings = {"amplitudes_mm": args.amplitudes, "fidelity": args.fidelity, "vehicle": vehicle.name,
                 "damper": damper_params.name, "reference_damping_N_s_m": args.reference_damping, **kwargs}
-    try:
-        points = run_freq(vehicle, damper_params, fidelity=args.fidelity, amplitudes=[1e-3 * a for a in args.amplitudes],
-                          reference_damping=args.reference_damping, on_point=writer.point, **kwargs)
-    except KeyboardInterrupt:
-        writer.finish(None, settings, interrupted=True)
-        print(f"qcar freq: interrupted; finished points are in {args.out}", file=sys.stderr)
-        return 130
-    except Exception as exc:
-        writer.finish(None, settings, error=str(exc))
-        raise
-    files = writer.finish(points, settings)
+    points, files = _stream(writer, lambda: run_freq(
+        vehicle, damper_params, fidelity=args.fidelity, amplitudes=[1e-3 * a for a in args.amplitudes],
+        reference_damping=args.reference_damping, on_point=writer.point, **kwargs), settings)
     print(f"{'road':>6} {'f':>6} {'a_b/z_r':>9} {'ref':>9} {'x/z_r':>7} {'ref':>7} {'F_t/z_r':>9} {'ref':>9}")
     print(f"{'mm':>6} {'Hz':>6} {'1/s2':>9} {'':>9} {'-':>7} {'':>7} {'kN/m':>9} {'':>9}")
     for p in points:
