@@ -47,6 +47,7 @@ __all__ = [
     "PassageHoles",
     "build_parameters",
     "quantity",
+    "read_toml",
     "replace_dotted",
     "PistonValve",
     "RectangularHoles",
@@ -466,18 +467,27 @@ def load_parameters(path: str | Path) -> DamperParameters:
         non-physical value; the message names the file, the field and the value.
     """
     path = Path(path)
+    data = read_toml(path, "damper parameter file")
+    data.setdefault("name", path.stem)
+    return from_dict(data, source=str(path))
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """The table of a TOML file; any reading problem is a :class:`ParameterError` naming the file.
+
+    ``what`` says what the file is for ("vehicle parameter file", ...), for the message.
+    """
+    path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ParameterError(f"{path}: cannot read damper parameter file ({exc.strerror})") from None
+        raise ParameterError(f"{path}: cannot read {what} ({exc.strerror})") from None
     except UnicodeDecodeError as exc:
         raise ParameterError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML ({exc})") from None
-    data.setdefault("name", path.stem)
-    return from_dict(data, source=str(path))
 
 
 def _toml_value(value: Any) -> str:

@@ -20,9 +20,8 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
-import tomllib
 
-from damper.parameters import ParameterError, build_parameters, quantity, replace_dotted
+from damper.parameters import ParameterError, build_parameters, quantity, read_toml, replace_dotted
 from models import model_path
 
 __all__ = [
@@ -146,12 +145,7 @@ def load_vehicle(path: str | Path) -> VehicleParameters:
         non-physical entry.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read vehicle parameter file ({exc.strerror})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{path}: not a valid TOML text file ({exc})") from None
+    data = read_toml(path, "vehicle parameter file")
     data.setdefault("name", path.stem)
     return _from_dict(data, str(path))
 

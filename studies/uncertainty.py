@@ -28,13 +28,12 @@ figure - which uncertainty matters most, the purpose Hou et al. give for a detai
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 from scipy.stats import spearmanr
 
-from damper.parameters import ParameterError
+from damper.parameters import ParameterError, read_toml
 
 from .sweep import SweepPlan, _check_names
 
@@ -54,12 +53,7 @@ def load_distributions(path: str | Path) -> tuple[list[dict], int | None]:
         missing or invalid argument (std <= 0, low >= high, ...) or an unknown name.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "distributions file")  # ParameterError is a ValueError
     unknown = set(data) - {"samples", "parameter"}
     if unknown:
         raise ValueError(f"{path}: unknown key(s) {', '.join(sorted(unknown))} (valid: samples, [[parameter]])")
