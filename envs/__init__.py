@@ -24,13 +24,15 @@ from .roads import (
     iso8608_road,
     load_profile_csv,
 )
-from .simulator import QuarterCar, RunResult
+from .simulator import RECORD, Drive, QuarterCar, RunResult
 from .vehicle import VehicleParameters, build_model, load_vehicle, vehicle_preset, vehicle_preset_names
 
 __all__ = [
     "EVENTS",
     "ISO8608_CLASSES",
+    "Drive",
     "QuarterCar",
+    "RECORD",
     "RoadEvent",
     "RoadProfile",
     "RunResult",

@@ -41,7 +41,7 @@ from damper.models import _Hydraulic
 from .roads import RoadProfile
 from .vehicle import GRAVITY, SUSPENSION_LENGTH, VehicleParameters, build_model, static_layout, vehicle_preset
 
-__all__ = ["QuarterCar", "RunResult"]
+__all__ = ["RECORD", "Drive", "QuarterCar", "RunResult"]
 
 
 class _LeftModel(Exception):
@@ -247,66 +247,190 @@ class QuarterCar:
             its model: the suspension bottoming out through a bump stop beyond the damper's
             travel, or the tyre compressed beyond its radius (the message gives the time and
             the distance on the road).
+
+        See Also
+        --------
+        Drive : the same run advanced a few steps at a time (feedback control).
         """
         if not isinstance(road, RoadProfile):
             raise TypeError(f"road must be a RoadProfile (see envs.roads), got {type(road).__name__}")
         speed, duration = _positive_real("speed", speed), _positive_real("duration", duration)
-        h = self.timestep
-        n = int(round(duration / h))
-        if n < 2:
-            raise ValueError(f"duration = {duration!r} s is shorter than two physics steps of {h!r} s")
-        if n > 50_000_000:
-            raise ValueError(f"duration = {duration!r} s is {n:.3g} physics steps: more than 5e7 in one run")
+        n = _step_count(duration, self.timestep)
+        commands = np.broadcast_to(np.asarray(command, dtype=float), (n,)) if np.ndim(command) == 0 else \
+            np.asarray(command, dtype=float)
+        if commands.shape != (n,):
+            raise ValueError(f"command has {commands.size} values; this run has {n} physics steps")
+        _check_commands(commands)
+        drive = Drive(self, road, speed, duration, command=float(commands[0]), start=start,
+                      record_pressures=record_pressures)
+        drive._advance(commands.tolist())
+        return drive.result()
+
+
+def _step_count(duration: float, h: float) -> int:
+    n = int(round(duration / h))
+    if n < 2:
+        raise ValueError(f"duration = {duration!r} s is shorter than two physics steps of {h!r} s")
+    if n > 50_000_000:
+        raise ValueError(f"duration = {duration!r} s is {n:.3g} physics steps: more than 5e7 in one run")
+    return n
+
+
+def _check_commands(commands: np.ndarray) -> None:
+    inside = (commands >= 0.0) & (commands <= 1.0)  # False for NaN too
+    if not np.all(inside):
+        bad = int(np.flatnonzero(~inside)[0])
+        raise ValueError(f"command[{bad}] = {float(commands[bad])!r} must be in [0, 1]")
+
+
+RECORD = ("body_position", "wheel_position", "body_velocity", "wheel_velocity", "body_acceleration",
+          "wheel_acceleration", "stroke", "stroke_velocity", "damper_force", "tyre_force")
+"""Signals of one physics sample, in the order :attr:`Drive.last` gives them."""
+
+
+class Drive:
+    """A run in progress: the car advanced over its road a few physics steps at a time.
+
+    :meth:`QuarterCar.run` is one :class:`Drive` advanced in one go; feedback controllers
+    and the gym environment advance it by a control period at a time with the command they
+    choose, through the same loop (so both give the same physics bit for bit).
+
+    Parameters
+    ----------
+    car : QuarterCar
+        Reset to static equilibrium here; a car carries one drive at a time.
+    road : RoadProfile
+    speed : float
+        [m/s], > 0.
+    duration : float
+        Longest the drive can go [s] (the road must cover it).
+    command : float
+        Valve command the damper starts settled at, in [0, 1].
+    start : float, optional
+        Distance on the road where the tyre starts [m].
+    record_pressures : bool
+        Record the hydraulic damper's chamber pressures.
+
+    Attributes
+    ----------
+    steps_done : int
+        Physics steps taken.
+    n_steps : int
+        Physics steps the road allows.
+    """
+
+    def __init__(self, car: QuarterCar, road: RoadProfile, speed: float, duration: float, *,
+                 command: float = 0.0, start: float | None = None, record_pressures: bool = True) -> None:
+        if not isinstance(road, RoadProfile):
+            raise TypeError(f"road must be a RoadProfile (see envs.roads), got {type(road).__name__}")
+        speed, duration = _positive_real("speed", speed), _positive_real("duration", duration)
+        h = car.timestep
+        n = _step_count(duration, h)
         t = h * np.arange(n)
         x0 = float(road.distance[0]) if start is None else _real("start", start)
         need = x0 + speed * (t[-1] + h)
         if not (road.distance[0] <= x0 and need <= road.distance[-1] + 1e-9):
             raise ValueError(f"road '{road.name}' covers {road.distance[0]:g} ... {road.distance[-1]:g} m; "
                              f"{duration:g} s at {speed:g} m/s from {x0:g} m needs up to {need:g} m")
-        rk4 = self.vehicle.simulation.integrator == "RK4"
+        _check_commands(np.array([_real("command", command)]))
+        rk4 = car.vehicle.simulation.integrator == "RK4"
         level = float(road.height_at(x0))
         zr = road.height_at(x0 + speed * t) - level
         # the tyre damping force is held over the step like the damper's: it pairs the road's
         # mean rate over the step with the wheel velocity predicted at mid-step
         vr = (road.height_at(x0 + speed * (t + h)) - level - zr) / h
         z_mocap = road.height_at(x0 + speed * (t + 0.5 * h)) - level if rk4 else zr
-        commands = np.broadcast_to(np.asarray(command, dtype=float), (n,)) if np.ndim(command) == 0 else \
-            np.asarray(command, dtype=float)
-        if commands.shape != (n,):
-            raise ValueError(f"command has {commands.size} values; this run has {n} physics steps")
-        if not np.all((commands >= 0.0) & (commands <= 1.0)):
-            bad = int(np.flatnonzero(~((commands >= 0.0) & (commands <= 1.0)))[0])
-            raise ValueError(f"command[{bad}] = {float(commands[bad])!r} must be in [0, 1]")
-        self.reset(float(commands[0]))
-        m, d = self.model, self.data
-        hydraulic = isinstance(self.damper, _Hydraulic)
-        record_p = record_pressures and hydraulic
+        self.car, self.road, self.speed, self.start = car, road, speed, x0
+        self.n_steps = n
+        self._time, self._zr, self._vr = t, zr, vr
+        self._inputs = (zr.tolist(), z_mocap.tolist(), vr.tolist())
+        car.reset(float(command))
+        self._record_p = record_pressures and isinstance(car.damper, _Hydraulic)
+        self._log, self._log_p, self._commands = array("d"), array("d"), array("d")
+        self._force = car.damper.force
+        self._a_rel = 0.0
+        self._a_wheel = 0.0
+        self.steps_done = 0
+        self._failed: str | None = None
+
+    @property
+    def time(self) -> float:
+        """Time of the car's current state [s]."""
+        return self.steps_done * self.car.timestep
+
+    @property
+    def steps_left(self) -> int:
+        """Physics steps the road still allows."""
+        return self.n_steps - self.steps_done
+
+    @property
+    def last(self) -> tuple:
+        """The last physics sample, in the order of :data:`RECORD` (state at the last step's start)."""
+        if not self.steps_done:
+            raise ValueError("no physics step taken yet")
+        return tuple(self._log[-len(RECORD):])
+
+    def hold(self, command: float, steps: int) -> None:
+        """Advance ``steps`` physics steps with the valve command held at ``command`` in [0, 1].
+
+        Raises
+        ------
+        ValueError
+            For a command outside [0, 1] (or not finite), more steps than the road allows, and
+            when the car leaves its model (as :meth:`QuarterCar.run`); after that the drive
+            is over.
+        """
+        if isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or steps < 1:
+            raise ValueError(f"steps = {steps!r} must be an integer >= 1")
+        command = _real("command", command)
+        if not 0.0 <= command <= 1.0:
+            raise ValueError(f"command = {command!r} must be in [0, 1]")
+        self._advance([command] * steps)
+
+    def _advance(self, commands: list) -> None:
+        """The physics loop: one step per entry of ``commands`` (checked by the caller)."""
+        if self._failed is not None:
+            raise ValueError(f"this drive is over: {self._failed}")
+        if not commands:
+            return
+        i0 = self.steps_done
+        i1 = i0 + len(commands)
+        if i1 > self.n_steps:
+            raise ValueError(f"{len(commands)} more physics steps go beyond the drive's {self.n_steps} "
+                             f"(road '{self.road.name}' at {self.speed:g} m/s; {self.steps_left} left)")
+        car = self.car
+        m, d = car.model, car.data
+        h = car.timestep
+        zr_all, zm_all, vr_all = self._inputs
+        if i0 == 0 and i1 == self.n_steps:
+            zr_i, zm_i, vr_i = zr_all, zm_all, vr_all  # one go (run()): no copies
+        else:
+            zr_i, zm_i, vr_i = zr_all[i0:i1], zm_all[i0:i1], vr_all[i0:i1]
         qpos, qvel, qacc, ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
-        jb, jw, ib, iw = int(self._jb), int(self._jw), int(self._vb), int(self._vw)
-        ad, at = self._a_damper, self._a_tyre
-        mocap_row = d.mocap_pos[self._mocap]
-        k_t, c_t, radius = self.vehicle.tyre.rate, self.vehicle.tyre.damping, self.vehicle.tyre.radius
-        free_gap = radius - self.layout.hub_height  # tyre compression = gap + z_r - z_w
+        jb, jw, ib, iw = int(car._jb), int(car._jw), int(car._vb), int(car._vw)
+        ad, at = car._a_damper, car._a_tyre
+        mocap_row = d.mocap_pos[car._mocap]
+        k_t, c_t, radius = car.vehicle.tyre.rate, car.vehicle.tyre.damping, car.vehicle.tyre.radius
+        free_gap = radius - car.layout.hub_height  # tyre compression = gap + z_r - z_w
         mj_step = mujoco.mj_step
-        force = self.damper.force
+        damper = car.damper
         # the damper's compiled step on its buffer when it has one: no wrapper per step
-        if hydraulic:
-            kernel, buf = self.damper._step, self.damper._buf
+        if isinstance(damper, _Hydraulic):
+            kernel, buf = damper._step, damper._buf
         else:
             kernel, buf = None, None
-        step_damper = self.damper.step
+        step_damper = damper.step
+        record_p = self._record_p
         # the hot loop: Python floats, array('d') logs; numpy arrays are built once at the end
-        log = array("d")
-        log_p = array("d")
-        extend, extend_p = log.extend, log_p.extend
-        S = self.damper._S if record_p else None
+        extend, extend_p = self._log.extend, self._log_p.extend
+        S = damper._S if record_p else None
         p0 = O_PR
-        a_rel = 0.0
-        a_wheel = 0.0
+        force, a_rel, a_wheel = self._force, self._a_rel, self._a_wheel
         half = 0.5 * h
-        i = 0
+        i = i0
+        x = 0.0
         try:
-            for z_road, z_set, v_road, u in zip(zr.tolist(), z_mocap.tolist(), vr.tolist(), commands.tolist()):
+            for z_road, z_set, v_road, u in zip(zr_i, zm_i, vr_i, commands):
                 q = qpos.tolist()
                 qd = qvel.tolist()
                 zb, zw, vb, vw = q[jb], q[jw], qd[ib], qd[iw]
@@ -349,18 +473,38 @@ class QuarterCar:
                     extend_p(S[p0:p0 + 3].tolist())
                 i += 1
         except (_LeftModel, ValueError) as exc:
-            where = f"at t = {i * h:.4g} s, {x0 + speed * i * h:.4g} m along road '{road.name}'"
+            where = f"at t = {i * h:.4g} s, {self.start + self.speed * i * h:.4g} m along road '{self.road.name}'"
             if isinstance(exc, _LeftModel):
-                raise ValueError(f"{exc} {where}") from None
-            raise ValueError(f"{exc} {where} (stroke {x:.4g} m: the suspension bottomed out through its "
-                             "bump stop beyond the damper's travel)") from None
-        rec = np.frombuffer(log, dtype=float).reshape(n, 10)
-        pr = np.frombuffer(log_p, dtype=float).reshape(n, 3) if record_p else None
+                message = f"{exc} {where}"
+            else:
+                message = (f"{exc} {where} (stroke {x:.4g} m: the suspension bottomed out through its "
+                           "bump stop beyond the damper's travel)")
+            self._failed = message
+            raise ValueError(message) from None
+        finally:
+            self._commands.extend(commands[: i - i0])
+            self.steps_done = i
+            self._force, self._a_rel, self._a_wheel = force, a_rel, a_wheel
+
+    def result(self) -> RunResult:
+        """Time histories of the steps taken so far (a :class:`RunResult`)."""
+        n = self.steps_done
+        # views on the logs once the road is done (no copy of a long run); copies while the
+        # drive can go on (a log exporting its buffer cannot grow)
+        done = n == self.n_steps or self._failed is not None
+
+        def table(log: array, width: int) -> np.ndarray:
+            out = np.frombuffer(log, dtype=float).reshape(n, width) if n else np.empty((0, width))
+            return out if done else out.copy()
+
+        rec = table(self._log, len(RECORD))
+        pr = table(self._log_p, 3) if self._record_p else None
         return RunResult(
-            time=t, road_height=zr, road_velocity=vr, body_position=rec[:, 0], body_velocity=rec[:, 2],
-            body_acceleration=rec[:, 4], wheel_position=rec[:, 1], wheel_velocity=rec[:, 3],
-            wheel_acceleration=rec[:, 5], stroke=rec[:, 6], stroke_velocity=rec[:, 7], damper_force=rec[:, 8],
-            tyre_force=rec[:, 9], contact=rec[:, 9] > 0.0, command=np.array(commands),
+            time=self._time[:n].copy(), road_height=self._zr[:n].copy(), road_velocity=self._vr[:n].copy(),
+            body_position=rec[:, 0], body_velocity=rec[:, 2], body_acceleration=rec[:, 4],
+            wheel_position=rec[:, 1], wheel_velocity=rec[:, 3], wheel_acceleration=rec[:, 5], stroke=rec[:, 6],
+            stroke_velocity=rec[:, 7], damper_force=rec[:, 8], tyre_force=rec[:, 9], contact=rec[:, 9] > 0.0,
+            command=np.frombuffer(self._commands, dtype=float).copy(),
             pressures={} if pr is None else {"rebound": pr[:, 0], "compression": pr[:, 1], "reserve": pr[:, 2]},
-            speed=float(speed), static_tyre_force=self.static_tyre_force, road_name=road.name,
+            speed=float(self.speed), static_tyre_force=self.car.static_tyre_force, road_name=self.road.name,
         )
