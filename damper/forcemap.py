@@ -30,12 +30,23 @@ class ForceMap:
     commands: np.ndarray
     forces: np.ndarray
 
+    def _column(self, velocity: float) -> np.ndarray:
+        """Forces at ``velocity`` (clamped to the table) for every tabulated command [N]."""
+        v = self.velocities
+        x = min(max(float(velocity), v[0]), v[-1])
+        i = min(int(np.searchsorted(v, x, side="right")) - 1, v.size - 2)
+        w = (x - v[i]) / (v[i + 1] - v[i])
+        return (1.0 - w) * self.forces[i] + w * self.forces[i + 1]
+
     def force(self, velocity: float, command: float) -> float:
         """Bilinear interpolation of the map (clamped at the table edges) [N]."""
-        v = np.clip(velocity, self.velocities[0], self.velocities[-1])
-        u = np.clip(command, self.commands[0], self.commands[-1])
-        column = np.array([np.interp(v, self.velocities, self.forces[:, j]) for j in range(self.commands.size)])
-        return float(np.interp(u, self.commands, column))
+        u = min(max(float(command), self.commands[0]), self.commands[-1])
+        return float(np.interp(u, self.commands, self._column(velocity)))
+
+    def force_range(self, velocity: float) -> tuple[float, float]:
+        """Forces at ``velocity`` with the valve at command 0 (passive) and 1 (softest) [N]."""
+        column = self._column(velocity)
+        return float(column[0]), float(column[-1])
 
     def command_for_force(self, velocity: float, desired_force: float) -> float:
         """Command that gives ``desired_force`` at ``velocity``, clipped to what is reachable.
@@ -45,8 +56,7 @@ class ForceMap:
         force beyond the passive one gives 0, one beyond the softest gives 1 (a semi-active
         damper cannot add energy).
         """
-        v = np.clip(velocity, self.velocities[0], self.velocities[-1])
-        column = np.array([np.interp(v, self.velocities, self.forces[:, j]) for j in range(self.commands.size)])
+        column = self._column(velocity)
         if column[0] >= column[-1]:  # force falls with the command (rebound side)
             return float(np.interp(desired_force, column[::-1], self.commands[::-1]))
         return float(np.interp(desired_force, column, self.commands))

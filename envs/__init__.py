@@ -50,3 +50,14 @@ __all__ = [
     "vehicle_preset",
     "vehicle_preset_names",
 ]
+
+# the semi-active control environment, registered once per process
+from gymnasium.envs.registration import register as _register
+from gymnasium.envs.registration import registry as _registry
+
+if "QuarterCarSemiActive-v0" not in _registry:
+    _register(
+        id="QuarterCarSemiActive-v0",
+        entry_point="envs.semi_active:QuarterCarSemiActiveEnv",
+        max_episode_steps=1000,  # 10 s at the default 100 Hz control rate (the env's episode_duration)
+    )

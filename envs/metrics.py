@@ -18,11 +18,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.linalg import expm
 
 __all__ = [
     "COMFORT_REACTIONS",
     "WEIGHTINGS",
+    "WeightingFilter",
     "basic_method_valid",
     "comfort_reaction",
     "crest_factor",
@@ -95,6 +97,99 @@ def weighting_response(frequency: np.ndarray | float, kind: str = "Wk") -> np.nd
             w5, w6 = 2 * np.pi * w.f5, 2 * np.pi * w.f6
             h = h * (1.0 + p / (w.q5 * w5) + (p / w5) ** 2) / (1.0 + p / (w.q6 * w6) + (p / w6) ** 2) * (w5 / w6) ** 2
     return np.where(f > 0.0, h, 0.0)
+
+
+def _analog_zpk(kind: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """Zeros, poles [rad/s] and gain of :func:`weighting_response`'s analog definition."""
+    w = WEIGHTINGS[kind]
+    w1, w2, w3, w4 = (2 * np.pi * f for f in (w.f1, w.f2, w.f3, w.f4))
+
+    def pair(omega: float, q: float) -> np.ndarray:  # roots of p^2 + p omega/q + omega^2
+        return np.roots([1.0, omega / q, omega**2])
+
+    zeros = [0.0, 0.0, -w3]  # high-pass (double zero at 0), a-v transition
+    poles = [*pair(w1, 1 / math.sqrt(2.0)), *pair(w2, 1 / math.sqrt(2.0)), *pair(w4, w.q4)]
+    gain = w2**2 * w4**2 / w3
+    if w.f5 is not None:  # upward step: its (w5/w6)^2 cancels the two sections' normalisation
+        w5, w6 = 2 * np.pi * w.f5, 2 * np.pi * w.f6
+        zeros += list(pair(w5, w.q5))
+        poles += list(pair(w6, w.q6))
+    return np.array(zeros, dtype=complex), np.array(poles, dtype=complex), float(gain)
+
+
+@njit(cache=True)
+def _sos_in_place(sos: np.ndarray, state: np.ndarray, x: np.ndarray) -> float:
+    """Cascaded biquads (transposed direct form II) over ``x`` in place; returns sum of y^2.
+
+    Compiled: the env filters one control period (10 samples) per step, where a scipy call
+    costs more than the ten physics steps themselves.
+    """
+    total = 0.0
+    for n in range(x.size):
+        y = x[n]
+        for s in range(sos.shape[0]):
+            b0, b1, b2, a1, a2 = sos[s, 0], sos[s, 1], sos[s, 2], sos[s, 4], sos[s, 5]
+            out = b0 * y + state[s, 0]
+            state[s, 0] = b1 * y - a1 * out + state[s, 1]
+            state[s, 1] = b2 * y - a2 * out
+            y = out
+        x[n] = y
+        total += y * y
+    return total
+
+
+class WeightingFilter:
+    """Causal (real-time) ISO 2631-1 frequency weighting, for online use (the gym env's reward).
+
+    The analog definition of :func:`weighting_response` discretised by the bilinear
+    transform (as the digital instruments of ISO 8041 do), as second-order sections. Its
+    response at frequency f equals the analog one at the warped frequency
+    ``tan(pi f dt) / (pi dt)``: at 1 kHz sampling the magnitude is within 0.15 % of the analog
+    weighting to 20 Hz (where a car's body acceleration lies), 0.6 % at 40 Hz and 3.4 % at
+    80 Hz (near the 100 Hz band limit, where the warp matters most). Offline,
+    :func:`weighted` is exact.
+
+    Parameters
+    ----------
+    dt : float
+        Sample interval [s]; the sampling rate must exceed twice the band limit (200 Hz).
+    kind : {"Wk", "Wd"}
+
+    Examples
+    --------
+    >>> f = WeightingFilter(1e-3)
+    >>> block = f.filter(np.zeros(10))   # call with consecutive blocks of samples
+    """
+
+    def __init__(self, dt: float, kind: str = "Wk") -> None:
+        from scipy.signal import bilinear_zpk, zpk2sos
+
+        if kind not in WEIGHTINGS:
+            raise ValueError(f"weighting {kind!r}: unknown (valid: {', '.join(WEIGHTINGS)})")
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt < 1.0 / (2.0 * WEIGHTINGS[kind].f2)):
+            raise ValueError(f"dt = {dt!r} s: the weighting filter needs a sampling rate above "
+                             f"{2.0 * WEIGHTINGS[kind].f2:g} Hz (dt < {0.5 / WEIGHTINGS[kind].f2:g} s)")
+        self.dt, self.kind = float(dt), kind
+        z, p, k = bilinear_zpk(*_analog_zpk(kind), fs=1.0 / dt)
+        self.sos = zpk2sos(z, p, k)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start from rest (zero input so far)."""
+        self._state = np.zeros((self.sos.shape[0], 2))
+
+    def filter(self, acceleration: np.ndarray) -> np.ndarray:
+        """Weighted samples of the next block of acceleration samples [m/s^2]."""
+        out = np.array(acceleration, dtype=float).ravel()
+        _sos_in_place(self.sos, self._state, out)
+        return out
+
+    def response(self, frequency: np.ndarray | float) -> np.ndarray:
+        """Complex response of the digital filter at ``frequency`` [Hz]."""
+        from scipy.signal import sosfreqz
+
+        _, h = sosfreqz(self.sos, worN=np.atleast_1d(np.asarray(frequency, dtype=float)), fs=1.0 / self.dt)
+        return h
 
 
 def _check_signal(name: str, signal: np.ndarray, dt: float) -> np.ndarray:

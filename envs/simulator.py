@@ -348,10 +348,28 @@ class Drive:
         self._record_p = record_pressures and isinstance(car.damper, _Hydraulic)
         self._log, self._log_p, self._commands = array("d"), array("d"), array("d")
         self._force = car.damper.force
+        self._loop_constants = self._constants()
         self._a_rel = 0.0
         self._a_wheel = 0.0
         self.steps_done = 0
         self._failed: str | None = None
+
+    def _constants(self) -> tuple:
+        """What the loop reads, looked up once per drive (a control step calls the loop often)."""
+        car = self.car
+        m, d = car.model, car.data
+        h = car.timestep
+        damper = car.damper
+        # the damper's compiled step on its buffer when it has one: no wrapper per step
+        if isinstance(damper, _Hydraulic):
+            kernel, buf = damper._step, damper._buf
+        else:
+            kernel, buf = None, None
+        free_gap = car.vehicle.tyre.radius - car.layout.hub_height  # tyre compression = gap + z_r - z_w
+        return (m, d, h, 0.5 * h, d.qpos, d.qvel, d.qacc, d.ctrl, int(car._jb), int(car._jw), int(car._vb),
+                int(car._vw), car._a_damper, car._a_tyre, d.mocap_pos[car._mocap], car.vehicle.tyre.rate,
+                car.vehicle.tyre.damping, car.vehicle.tyre.radius, free_gap, mujoco.mj_step, kernel, buf,
+                damper.step, self._record_p, damper._S if self._record_p else None, O_PR)
 
     @property
     def time(self) -> float:
@@ -398,35 +416,15 @@ class Drive:
         if i1 > self.n_steps:
             raise ValueError(f"{len(commands)} more physics steps go beyond the drive's {self.n_steps} "
                              f"(road '{self.road.name}' at {self.speed:g} m/s; {self.steps_left} left)")
-        car = self.car
-        m, d = car.model, car.data
-        h = car.timestep
         zr_all, zm_all, vr_all = self._inputs
         if i0 == 0 and i1 == self.n_steps:
             zr_i, zm_i, vr_i = zr_all, zm_all, vr_all  # one go (run()): no copies
         else:
             zr_i, zm_i, vr_i = zr_all[i0:i1], zm_all[i0:i1], vr_all[i0:i1]
-        qpos, qvel, qacc, ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
-        jb, jw, ib, iw = int(car._jb), int(car._jw), int(car._vb), int(car._vw)
-        ad, at = car._a_damper, car._a_tyre
-        mocap_row = d.mocap_pos[car._mocap]
-        k_t, c_t, radius = car.vehicle.tyre.rate, car.vehicle.tyre.damping, car.vehicle.tyre.radius
-        free_gap = radius - car.layout.hub_height  # tyre compression = gap + z_r - z_w
-        mj_step = mujoco.mj_step
-        damper = car.damper
-        # the damper's compiled step on its buffer when it has one: no wrapper per step
-        if isinstance(damper, _Hydraulic):
-            kernel, buf = damper._step, damper._buf
-        else:
-            kernel, buf = None, None
-        step_damper = damper.step
-        record_p = self._record_p
-        # the hot loop: Python floats, array('d') logs; numpy arrays are built once at the end
+        (m, d, h, half, qpos, qvel, qacc, ctrl, jb, jw, ib, iw, ad, at, mocap_row, k_t, c_t, radius, free_gap,
+         mj_step, kernel, buf, step_damper, record_p, S, p0) = self._loop_constants
         extend, extend_p = self._log.extend, self._log_p.extend
-        S = damper._S if record_p else None
-        p0 = O_PR
         force, a_rel, a_wheel = self._force, self._a_rel, self._a_wheel
-        half = 0.5 * h
         i = i0
         x = 0.0
         try:

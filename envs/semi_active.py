@@ -1,0 +1,455 @@
+"""Gymnasium environment for semi-active suspension control of the quarter car.
+
+``gymnasium.make("QuarterCarSemiActive-v0")`` after ``import envs``.
+
+Action
+------
+``Box(0, 1, (1,), float32)``: the command of the damper's adjustable bypass valve, held over
+one control period. 0 keeps the bypass closed (the passive damper's own, hardest
+characteristic); 1 opens it fully (softest). The valve follows the command with its
+first-order lag (10 ms in the preset), and the damper stays passive whatever the command:
+it can only dissipate, as a real semi-active damper. A NaN, a value outside [0, 1] or a wrong
+shape raises ``ValueError``.
+
+Observation
+-----------
+``Box(low, high, (n,), float32)``, sensors as a real car has them; every value is clipped
+to its sensor's range (a saturating sensor), so it always lies in the declared space.
+
+=====================  =========  =============  ==========================================
+name                   unit       range          meaning
+=====================  =========  =============  ==========================================
+body_acceleration      m/s^2      +-50           sprung-mass accelerometer (without g)
+wheel_acceleration     m/s^2      +-500          unsprung-mass accelerometer (without g)
+stroke                 m          +-0.15         damper position from mid-stroke, extension +
+stroke_velocity        m/s        +-5            its rate (differentiated stroke sensor)
+body_velocity          m/s        +-5            optional (``observe``): a real car estimates it
+wheel_velocity         m/s        +-10           optional (``observe``)
+road_preview_<d>m      m          +-0.5          optional (``preview``): road height ``d`` m
+                                                 ahead of the tyre, relative to the road
+                                                 under it now (a look-ahead sensor)
+=====================  =========  =============  ==========================================
+
+The measurements are the last physics sample of the control period (the state at the start
+of its last physics step, with MuJoCo's acceleration there): a sensor delay of one physics
+step. Optional Gaussian sensor noise (``sensor_noise``) is drawn from the env's generator.
+
+Reward
+------
+``reward = reward_comfort + reward_road_holding + reward_travel`` (each <= 0, each in
+``info``), means over the control period's physics samples:
+
+* comfort: ``-w_c mean(a_wk^2)``, the ISO 2631-1 Wk-weighted body acceleration filtered
+  online (:class:`envs.metrics.WeightingFilter`), so the episode's mean comfort reward is
+  ``-w_c a_w^2`` [w_c in 1/(m/s^2)^2];
+* road holding: ``-w_r mean(((F_t - F_static) / F_static)^2)``, whose episode mean is about
+  ``-w_r DLC^2``;
+* travel: ``-w_t mean(e^2)`` with ``e`` the stroke past ``travel_margin`` of the travel to
+  either bump stop, as a fraction of the rest of that travel (``e = 1`` at the stop); a run
+  that leaves the model (bottoming out through the stop) ends the episode (terminated) with
+  ``-leave_penalty`` added to this term.
+
+Episodes
+--------
+Each ``reset(seed=...)`` draws an ISO 8608 road class from ``road_classes`` and a speed from
+``speed_range`` (a fixed value if one is given), a road seed, and (with ``events``) one
+event of a random kind at a random place; a fixed ``road`` replaces the draw. All randomness
+comes from the env's generator. An episode lasts ``episode_duration`` (default 10 s, 1000
+control steps; the registered ``max_episode_steps``); at its end ``info["ride_summary"]``
+holds the episode's ride metrics (:func:`envs.metrics.ride_summary`: a_w, VDV, DLC, peak
+strokes, damper energy, ...).
+
+Rates: ``control_rate`` (default 100 Hz) and ``physics_rate`` (default 1 kHz, an integer
+multiple of the control rate; it sets the MuJoCo timestep).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numba import njit
+
+from damper import make_damper
+from damper.parameters import DamperParameters
+
+from .metrics import WeightingFilter, ride_summary
+from .roads import EVENTS, ISO8608_CLASSES, RoadProfile, default_event, event_road, iso8608_road
+from .simulator import RECORD, Drive, QuarterCar, RunResult
+from .vehicle import VehicleParameters, vehicle_preset
+
+__all__ = ["QuarterCarSemiActiveEnv", "SENSORS"]
+
+SENSORS = {
+    # name: (index in the physics sample, sensor range [SI])
+    "body_acceleration": (RECORD.index("body_acceleration"), 50.0),
+    "wheel_acceleration": (RECORD.index("wheel_acceleration"), 500.0),
+    "stroke": (RECORD.index("stroke"), 0.15),
+    "stroke_velocity": (RECORD.index("stroke_velocity"), 5.0),
+    "body_velocity": (RECORD.index("body_velocity"), 5.0),
+    "wheel_velocity": (RECORD.index("wheel_velocity"), 10.0),
+}
+"""Sensors by observation name: where they read in the physics sample, and their range."""
+
+DEFAULT_SENSORS = ("body_acceleration", "wheel_acceleration", "stroke", "stroke_velocity")
+PREVIEW_RANGE = 0.5  # m
+_I_ACC, _I_STROKE, _I_TYRE = RECORD.index("body_acceleration"), RECORD.index("stroke"), RECORD.index("tyre_force")
+_WIDTH = len(RECORD)
+
+
+@njit(cache=True)
+def _reward_terms(flat: np.ndarray, sos: np.ndarray, state: np.ndarray, geometry: np.ndarray) -> tuple:
+    """Mean squared comfort, road-holding and travel terms of a block of physics samples.
+
+    ``flat`` holds the samples in the order of :data:`RECORD`; the Wk filter's ``state``
+    advances in place (the same biquads as :class:`WeightingFilter`). One compiled call per
+    control step keeps the env's own cost small beside the physics steps it runs.
+    """
+    static, c_start, c_span, r_start, r_span = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
+    n = flat.size // _WIDTH
+    comfort = holding = travel = 0.0
+    for k in range(n):
+        y = flat[k * _WIDTH + _I_ACC]
+        for s in range(sos.shape[0]):
+            out = sos[s, 0] * y + state[s, 0]
+            state[s, 0] = sos[s, 1] * y - sos[s, 4] * out + state[s, 1]
+            state[s, 1] = sos[s, 2] * y - sos[s, 5] * out
+            y = out
+        comfort += y * y
+        load = (flat[k * _WIDTH + _I_TYRE] - static) / static
+        holding += load * load
+        x = flat[k * _WIDTH + _I_STROKE]
+        over = max(-x - c_start, 0.0) / c_span + max(x - r_start, 0.0) / r_span
+        travel += over * over
+    return comfort / n, holding / n, travel / n
+
+
+def _number(name: str, value: Any, *, low: float | None = None, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+        raise ValueError(f"QuarterCarSemiActive: {name} = {value!r} must be a finite number")
+    value = float(value)
+    if positive and value <= 0.0:
+        raise ValueError(f"QuarterCarSemiActive: {name} = {value!r} must be > 0")
+    if low is not None and value < low:
+        raise ValueError(f"QuarterCarSemiActive: {name} = {value!r} must be >= {low:g}")
+    return value
+
+
+class QuarterCarSemiActiveEnv(gym.Env):
+    """Semi-active damper control of a MuJoCo quarter car with the hydraulic damper model.
+
+    See the module docstring for the action, observation, reward and episode definitions.
+
+    Parameters
+    ----------
+    vehicle : VehicleParameters, optional
+        Default: the ``passenger_car`` preset (its timestep is replaced by ``1/physics_rate``).
+    damper : {"dynamic", "quasi-static", "linear"}
+        Damper fidelity.
+    damper_params : DamperParameters, optional
+        Hydraulic damper parameters (default preset).
+    road_classes : str or sequence of str
+        ISO 8608 classes to draw from (default B, C, D).
+    speed_range : float or (float, float)
+        Speed [m/s], fixed or drawn uniformly (default 10 ... 25 m/s).
+    events : bool or sequence of str
+        Add one event per episode (of any kind with True, or of the kinds given).
+    road : RoadProfile, optional
+        A fixed road for every episode (replaces the drawn one); it must cover the episode.
+    episode_duration : float
+        [s] (default 10).
+    control_rate, physics_rate : float
+        [Hz] (default 100 and 1000; physics an integer multiple of control).
+    observe : sequence of str
+        Extra sensors: ``"body_velocity"``, ``"wheel_velocity"``.
+    preview : sequence of float
+        Look-ahead distances [m] (0 < d <= 20) for road preview observations.
+    sensor_noise : float or mapping
+        Gaussian noise: a float is a standard deviation as a fraction of each sensor's range;
+        a mapping gives it per sensor name in SI units.
+    comfort_weight, road_holding_weight, travel_weight : float
+        Reward weights (>= 0; defaults 1, 10, 10).
+    travel_margin : float
+        Fraction of the travel to each bump stop beyond which the travel term starts (0.8).
+    leave_penalty : float
+        Added to the travel term when the car leaves its model (default 100).
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"`` renders the side view offscreen (set ``MUJOCO_GL=egl`` or ``osmesa``
+        before importing mujoco on a machine without a display).
+    render_size : (int, int)
+        Image width and height [px] (default 480 x 320).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        *,
+        vehicle: VehicleParameters | None = None,
+        damper: str = "dynamic",
+        damper_params: DamperParameters | None = None,
+        road_classes: str | Sequence[str] = ("B", "C", "D"),
+        speed_range: float | tuple[float, float] = (10.0, 25.0),
+        events: bool | Sequence[str] = False,
+        road: RoadProfile | None = None,
+        episode_duration: float = 10.0,
+        control_rate: float = 100.0,
+        physics_rate: float = 1000.0,
+        observe: Sequence[str] = (),
+        preview: Sequence[float] = (),
+        sensor_noise: float | Mapping[str, float] = 0.0,
+        comfort_weight: float = 1.0,
+        road_holding_weight: float = 10.0,
+        travel_weight: float = 10.0,
+        travel_margin: float = 0.8,
+        leave_penalty: float = 100.0,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (480, 320),
+    ) -> None:
+        # ---- rates and episode
+        self.control_rate = _number("control_rate", control_rate, positive=True)
+        self.physics_rate = _number("physics_rate", physics_rate, positive=True)
+        ratio = self.physics_rate / self.control_rate
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ValueError(f"QuarterCarSemiActive: physics_rate = {physics_rate!r} Hz must be an integer multiple "
+                             f"of control_rate = {control_rate!r} Hz")
+        if self.physics_rate < 200.0:
+            raise ValueError(f"QuarterCarSemiActive: physics_rate = {physics_rate!r} Hz must be >= 200 Hz (the "
+                             "comfort weighting reaches 100 Hz, and the wheel hops at ~12 Hz)")
+        self.steps_per_action = int(round(ratio))
+        self.episode_duration = _number("episode_duration", episode_duration, positive=True)
+        self.episode_steps = int(round(self.episode_duration * self.control_rate))
+        if self.episode_steps < 1:
+            raise ValueError(f"QuarterCarSemiActive: episode_duration = {episode_duration!r} s is shorter than one "
+                             "control period")
+        # ---- road and speed
+        classes = (road_classes,) if isinstance(road_classes, str) else tuple(road_classes)
+        if not classes or any(c not in ISO8608_CLASSES for c in classes):
+            raise ValueError(f"QuarterCarSemiActive: road_classes = {road_classes!r}: each must be one of "
+                             f"{', '.join(ISO8608_CLASSES)}")
+        self.road_classes = classes
+        if isinstance(speed_range, numbers.Real) and not isinstance(speed_range, bool):
+            speed_range = (speed_range, speed_range)
+        if not (isinstance(speed_range, (tuple, list)) and len(speed_range) == 2):
+            raise ValueError(f"QuarterCarSemiActive: speed_range = {speed_range!r} must be a speed [m/s] or "
+                             "(low, high)")
+        low, high = (_number("speed_range", s, positive=True) for s in speed_range)
+        if low > high:
+            raise ValueError(f"QuarterCarSemiActive: speed_range = {speed_range!r}: low > high")
+        self.speed_range = (low, high)
+        if events is True:
+            kinds: tuple[str, ...] = tuple(EVENTS)
+        elif events is False or events is None:
+            kinds = ()
+        else:
+            kinds = (events,) if isinstance(events, str) else tuple(events)
+            for kind in kinds:
+                if kind not in EVENTS:
+                    raise ValueError(f"QuarterCarSemiActive: events: kind {kind!r} unknown "
+                                     f"(valid: {', '.join(EVENTS)})")
+        self.event_kinds = kinds
+        if road is not None and not isinstance(road, RoadProfile):
+            raise ValueError(f"QuarterCarSemiActive: road must be an envs.RoadProfile, got {type(road).__name__}")
+        self.fixed_road = road
+        # ---- observation
+        extras = (observe,) if isinstance(observe, str) else tuple(observe)
+        for name in extras:
+            if name not in SENSORS or name in DEFAULT_SENSORS:
+                optional = [s for s in SENSORS if s not in DEFAULT_SENSORS]
+                raise ValueError(f"QuarterCarSemiActive: observe: {name!r} is not an optional sensor "
+                                 f"(valid: {', '.join(optional)})")
+        self.preview = tuple(_number("preview", d, positive=True) for d in preview)
+        if any(d > 20.0 for d in self.preview):
+            raise ValueError(f"QuarterCarSemiActive: preview = {tuple(preview)!r} m: at most 20 m ahead")
+        sensors = list(DEFAULT_SENSORS) + [s for s in extras if s not in DEFAULT_SENSORS]
+        self.observation_names = tuple(sensors) + tuple(f"road_preview_{d:g}m" for d in self.preview)
+        self._sensor_index = [SENSORS[s][0] for s in sensors]
+        ranges = [SENSORS[s][1] for s in sensors] + [PREVIEW_RANGE] * len(self.preview)
+        self._high = np.array(ranges, dtype=np.float32)
+        self._high64 = self._high.astype(float)
+        self._high_list = self._high64.tolist()
+        self.observation_space = spaces.Box(-self._high, self._high, dtype=np.float32)
+        self.action_space = spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
+        if isinstance(sensor_noise, Mapping):
+            noise = np.zeros(len(ranges))
+            for key, value in sensor_noise.items():
+                if key not in self.observation_names:
+                    raise ValueError(f"QuarterCarSemiActive: sensor_noise: {key!r} is not in the observation "
+                                     f"({', '.join(self.observation_names)})")
+                noise[self.observation_names.index(key)] = _number(f"sensor_noise[{key!r}]", value, low=0.0)
+        else:
+            noise = _number("sensor_noise", sensor_noise, low=0.0) * self._high64
+        self._noise = noise if np.any(noise > 0.0) else None
+        # ---- reward
+        self.comfort_weight = _number("comfort_weight", comfort_weight, low=0.0)
+        self.road_holding_weight = _number("road_holding_weight", road_holding_weight, low=0.0)
+        self.travel_weight = _number("travel_weight", travel_weight, low=0.0)
+        self.travel_margin = _number("travel_margin", travel_margin, low=0.0)
+        if self.travel_margin >= 1.0:
+            raise ValueError(f"QuarterCarSemiActive: travel_margin = {travel_margin!r} must be < 1")
+        self.leave_penalty = _number("leave_penalty", leave_penalty, low=0.0)
+        # ---- the car
+        base = vehicle_preset() if vehicle is None else vehicle
+        if not isinstance(base, VehicleParameters):
+            raise ValueError(f"QuarterCarSemiActive: vehicle must be envs.VehicleParameters, got {type(base).__name__}")
+        self.vehicle = base.replace(**{"simulation.timestep": 1.0 / self.physics_rate})
+        self.car = QuarterCar(self.vehicle, make_damper(damper, damper_params))
+        s = self.vehicle.suspension
+        self._compression_start = self.travel_margin * s.compression_travel
+        self._compression_span = (1.0 - self.travel_margin) * s.compression_travel
+        self._rebound_start = self.travel_margin * s.rebound_travel
+        self._rebound_span = (1.0 - self.travel_margin) * s.rebound_travel
+        self._static_load = self.car.static_tyre_force
+        self._travel_geometry = np.array([self._static_load, self._compression_start, self._compression_span,
+                                          self._rebound_start, self._rebound_span])
+        self._h = self.car.timestep
+        self._filter = WeightingFilter(self.car.timestep, "Wk")
+        # ---- rendering
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"QuarterCarSemiActive: render_mode = {render_mode!r} (valid: None, 'rgb_array')")
+        self.render_mode = render_mode
+        self.render_size = tuple(int(v) for v in render_size)
+        self._renderer = None
+        self._drive: Drive | None = None
+        self.road: RoadProfile | None = None
+        self.speed = 0.0
+        self._distance0 = 0.0
+        self._step_count = 0
+        self._over = True
+
+    # ---- episode ------------------------------------------------------------------
+
+    def _draw_road(self) -> tuple[RoadProfile, float]:
+        rng = self.np_random
+        low, high = self.speed_range
+        speed = low if low == high else float(rng.uniform(low, high))
+        if self.fixed_road is not None:
+            return self.fixed_road, speed
+        length = speed * (self.episode_duration + 0.5) + max(self.preview, default=0.0) + 5.0
+        road_class = self.road_classes[int(rng.integers(len(self.road_classes)))]
+        road = iso8608_road(road_class, length, seed=int(rng.integers(2**31)))
+        if self.event_kinds:
+            event = default_event(self.event_kinds[int(rng.integers(len(self.event_kinds)))])
+            travelled = speed * self.episode_duration
+            position = float(rng.uniform(0.2, 0.7)) * travelled
+            road = event_road([(position, event)], length, base=road)
+        return road, speed
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self.road, self.speed = self._draw_road()
+        self._drive = Drive(self.car, self.road, self.speed, self.episode_duration + 1.0 / self.physics_rate,
+                            command=0.0, record_pressures=False)
+        self._distance0 = float(self.road.distance[0])
+        self._filter.reset()
+        self._step_count = 0
+        self._over = False
+        # one physics step so that every sensor has a sample (the car at rest on the road)
+        self._drive.hold(0.0, 1)
+        return self._observe(), {"road": self.road.name, "speed_m_s": self.speed}
+
+    def _observe(self) -> np.ndarray:
+        sample = self._drive._log[-_WIDTH:]
+        obs = [sample[i] for i in self._sensor_index]
+        if self.preview:
+            x = self._distance0 + self.speed * (self._drive.steps_done - 1) * self._h
+            ahead = self.road.height_at(x + np.array(self.preview))
+            obs.extend((ahead - float(self.road.height_at(x))).tolist())
+        if self._noise is not None:
+            obs = (np.array(obs) + self._noise * self.np_random.standard_normal(len(obs))).tolist()
+        # sensors saturate at their range (so the observation is always in its space)
+        return np.array([min(max(value, -high), high) for value, high in zip(obs, self._high_list)],
+                        dtype=np.float32)
+
+    def _check_action(self, action: Any) -> float:
+        if type(action) is np.ndarray and action.shape == (1,):  # the usual case, fast
+            u = float(action[0])
+            if 0.0 <= u <= 1.0:
+                return u
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"QuarterCarSemiActive: action = {action!r} must be a number in [0, 1] of shape (1,)") \
+                from None
+        if a.size != 1 or a.ndim > 1:
+            raise ValueError(f"QuarterCarSemiActive: action of shape {a.shape} must have shape (1,) (the valve command)")
+        u = float(a.reshape(()))
+        if not 0.0 <= u <= 1.0:  # False for NaN
+            raise ValueError(f"QuarterCarSemiActive: action = {u!r} must be a valve command in [0, 1]")
+        return u
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self._over:
+            raise RuntimeError("QuarterCarSemiActive: call reset() before step() (the episode is over)")
+        u = self._check_action(action)
+        k = self.steps_per_action
+        drive = self._drive
+        terminated = False
+        try:
+            drive._advance([u] * k)
+            taken = k
+        except ValueError as exc:  # the car left its model (bottoming out through a stop)
+            terminated = True
+            taken = drive.steps_done - (self._step_count * k + 1)
+            reason = str(exc)
+        if taken > 0:
+            comfort, holding, travel = _reward_terms(np.array(drive._log[-taken * _WIDTH:]), self._filter.sos,
+                                                     self._filter._state, self._travel_geometry)
+        else:
+            comfort = holding = travel = 0.0
+        r_comfort = -self.comfort_weight * comfort
+        r_holding = -self.road_holding_weight * holding
+        r_travel = -self.travel_weight * travel - (self.leave_penalty if terminated else 0.0)
+        reward = r_comfort + r_holding + r_travel
+        self._step_count += 1
+        truncated = not terminated and self._step_count >= self.episode_steps
+        info = {"reward_comfort": r_comfort, "reward_road_holding": r_holding, "reward_travel": r_travel,
+                "command": u, "time_s": drive.steps_done * self._h}
+        if terminated:
+            info["left_model"] = reason
+        if terminated or truncated:
+            self._over = True
+            info["ride_summary"] = self.episode_summary()
+        obs = self._observe() if drive.steps_done else np.zeros(self._high.size, dtype=np.float32)
+        return obs, reward, terminated, truncated, info
+
+    # ---- results and rendering -------------------------------------------------------
+
+    def history(self) -> RunResult:
+        """Time histories of the current (or last) episode at the physics rate."""
+        if self._drive is None:
+            raise RuntimeError("QuarterCarSemiActive: no episode yet (call reset())")
+        return self._drive.result()
+
+    def episode_summary(self) -> dict:
+        """Ride metrics of the episode so far (:func:`envs.metrics.ride_summary`)."""
+        run = self.history()
+        if run.time.size < 2:
+            return {}
+        return ride_summary(run, self.vehicle)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            import mujoco
+
+            width, height = self.render_size
+            try:
+                self._renderer = mujoco.Renderer(self.car.model, height, width)
+            except Exception as exc:  # no GL context on this machine
+                raise RuntimeError(f"QuarterCarSemiActive: offscreen rendering needs OpenGL (set MUJOCO_GL=egl or "
+                                   f"osmesa before importing mujoco): {exc}") from None
+        self._renderer.update_scene(self.car.data, camera="side")
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()
