@@ -337,7 +337,7 @@ class QuarterCarSemiActiveEnv(gym.Env):
             event = default_event(self.event_kinds[int(rng.integers(len(self.event_kinds)))])
             travelled = speed * self.episode_duration
             position = float(rng.uniform(0.2, 0.7)) * travelled
-            road = event_road([(position, event)], length, base=road)
+            road = event_road([(position, event)], float(road.distance[-1] - road.distance[0]), base=road)
         return road, speed
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:

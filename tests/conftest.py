@@ -1,6 +1,10 @@
 """Shared fixtures: the default damper parameters and a helper for sinusoidal runs."""
 
 import math
+import os
+
+# offscreen rendering (the env's rgb_array mode) without a display: EGL unless the user chose
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 import pytest
