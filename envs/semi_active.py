@@ -343,8 +343,10 @@ class QuarterCarSemiActiveEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         self.road, self.speed = self._draw_road()
-        self._drive = Drive(self.car, self.road, self.speed, self.episode_duration + 1.0 / self.physics_rate,
-                            command=0.0, record_pressures=False)
+        # the episode's control steps plus the one physics step before the first observation
+        physics_steps = self.episode_steps * self.steps_per_action + 1
+        self._drive = Drive(self.car, self.road, self.speed, physics_steps * self._h, command=0.0,
+                            record_pressures=False)
         self._distance0 = float(self.road.distance[0])
         self._filter.reset()
         self._step_count = 0

@@ -600,6 +600,88 @@ def _run_uncertainty(args) -> int:
     return 0
 
 
+def _control_parser(sub) -> None:
+    p = sub.add_parser(
+        "control", help="semi-active controllers against the passive valve settings",
+        description="The classic semi-active laws (skyhook on-off and continuous, groundhook, hybrid, ADD, SH-ADD) "
+                    "and the passive valve family (commands 1 ... 0, soft ... hard) on the same seeded ISO 8608 "
+                    "roads and a bump, through the gym environment: a_w, VDV, DLC, peak stroke and damper energy, "
+                    "each against the best passive setting; transmissibilities from a long class C run; what the "
+                    "theory says, checked. Writes results.csv, improvements.csv, transmissibility.csv, "
+                    "summary.json, tradeoff.png and transmissibility.png into --out.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    _add_damper_options(p)
+    _add_vehicle_options(p)
+    p.add_argument("--classes", type=_words, default=["B", "C", "D"], metavar="CLASS",
+                   help="ISO 8608 classes A-H, comma separated")
+    p.add_argument("--speeds", type=_float_list("km/h"), default=[50.0, 90.0], metavar="KMH",
+                   help="speeds [km/h], comma separated")
+    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S",
+                   help="simulated time per road case [s] (> 3 s; the first 2 s are left out)")
+    p.add_argument("--bump", default="half_sine", help="event of the bump case ('none' for no bump)")
+    p.add_argument("--bump-speed", type=_positive("km/h"), default=40.0, metavar="KMH", help="bump speed [km/h]")
+    p.add_argument("--transmissibility-duration", type=_nonnegative("s"), default=60.0, metavar="S",
+                   help="class C run the transmissibilities come from [s] (0: none)")
+    p.add_argument("--control-rate", type=_positive("Hz"), default=100.0, metavar="HZ",
+                   help="controller rate [Hz] (physics at the vehicle's timestep, an integer multiple)")
+    p.add_argument("--no-tuning", action="store_true", help="keep SH-ADD's default crossover (no tuning run)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random roads (reproducible)")
+    p.add_argument("--out", type=Path, default=Path("results/control"), metavar="DIR",
+                   help="output folder (created if missing)")
+    p.set_defaults(run=_run_control)
+
+
+def _run_control(args) -> int:
+    from studies.control import ControlWriter, default_cases, run_control
+
+    if args.fidelity == "linear":
+        raise ValueError("--fidelity linear: the comparison needs the hydraulic damper's semi-active valve "
+                         "(dynamic or quasi-static)")
+    damper_params = _load_damper(args)
+    vehicle = _load_vehicle(args)
+    physics_rate = 1.0 / vehicle.simulation.timestep
+    if abs(physics_rate / args.control_rate - round(physics_rate / args.control_rate)) > 1e-6:
+        raise ValueError(f"--control-rate {args.control_rate:g} Hz: the physics rate {physics_rate:g} Hz must be an "
+                         "integer multiple of it")
+    cases = default_cases(args.classes, args.speeds, args.duration, args.seed,
+                          None if args.bump.lower() == "none" else args.bump, args.bump_speed)
+    _check_out(args.out)
+    writer = ControlWriter(args.out)
+    settings = {"classes": args.classes, "speeds_km_h": args.speeds, "duration_s": args.duration,
+                "bump": args.bump, "seed": args.seed, "fidelity": args.fidelity}
+    vehicle = vehicle.replace(**{"simulation.timestep": vehicle.simulation.timestep})
+    result, files = _stream(writer, lambda: run_control(
+        vehicle, damper_params, fidelity=args.fidelity, cases=cases, control_rate=args.control_rate,
+        transmissibility_duration=args.transmissibility_duration, tune_crossover=not args.no_tuning,
+        seed=args.seed, on_row=writer.add, on_transmissibility=writer.transmissibility), settings)
+    print(f"SH-ADD crossover: {result.crossover_hz:g} Hz ({'tuned' if result.settings['crossover_tuned'] else 'default'})")
+    for case in dict.fromkeys(r["case"] for r in result.rows):
+        print(f"\n{case}")
+        print(f"{'controller':>20} {'a_w':>6} {'VDV':>6} {'DLC':>6} {'stroke':>7} {'energy':>7}   change vs best passive:"
+              f" {'a_w':>6} {'DLC':>6} {'stroke':>6} {'DLC@a_w':>7}")
+        print(f"{'':>20} {'m/s2':>6} {'':>6} {'-':>6} {'mm pk':>7} {'J':>7}   {'':>22} {'%':>6} {'%':>6} {'%':>6} "
+              f"{'%':>7}")
+        changes = {r["controller"]: r for r in result.improvements if r["case"] == case}
+        for r in (x for x in result.rows if x["case"] == case):
+            c = changes.get(r["controller"])
+            tail = "" if c is None else (f"   {'':>22} {c['a_w_m_s2_change_pct']:+6.1f} {c['dlc_change_pct']:+6.1f} "
+                                         f"{c['peak_stroke_m_change_pct']:+6.1f} "
+                                         f"{c['dlc_at_equal_comfort_change_pct']:+7.1f}")
+            print(f"{r['controller']:>20} {r['a_w_m_s2']:6.3f} {r['vdv_m_s1_75']:6.2f} {r['dlc']:6.3f} "
+                  f"{1e3 * r['peak_stroke_m']:7.1f} {r['damper_energy_J']:7.0f}{tail}")
+    print("\nchange against the best passive setting of each figure (a_w: mostly the softest valve, DLC: the "
+          "hardest);\nDLC@a_w: road holding against the passive family at the same comfort (nan: outside its range)")
+    if result.checks:
+        print("\nwhat the theory says:")
+        for c in result.checks:
+            refs = ", ".join(f"{k} {v:.3g}" for k, v in c["references"].items())
+            print(f"  [{'holds' if c['holds'] else 'does NOT hold'}] {c['claim']}: {c['controller']} "
+                  f"{c['value']:.3g} {c['unit']} ({refs})")
+    print(f"\nwrote {len(files)} files to {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``qcar`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(
@@ -614,6 +696,7 @@ def build_parser() -> argparse.ArgumentParser:
     _freq_parser(sub)
     _sweep_parser(sub)
     _uncertainty_parser(sub)
+    _control_parser(sub)
     _dyno_parser(sub)
     return parser
 
