@@ -205,6 +205,8 @@ def improvements(rows: list[dict]) -> list[dict]:
     for case in dict.fromkeys(r["case"] for r in rows):
         mine = [r for r in rows if r["case"] == case]
         passive = [r for r in mine if r["controller"].startswith("passive")]
+        if not passive:  # nothing to compare with
+            continue
         best = {m: min(passive, key=lambda r: r[m]) for m in METRICS}
         for r in mine:
             if r["controller"].startswith("passive"):
