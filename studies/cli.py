@@ -670,6 +670,16 @@ def _run_control(args) -> int:
                                          f"{c['dlc_at_equal_comfort_change_pct']:+7.1f}")
             print(f"{r['controller']:>20} {r['a_w_m_s2']:6.3f} {r['vdv_m_s1_75']:6.2f} {r['dlc']:6.3f} "
                   f"{1e3 * r['peak_stroke_m']:7.1f} {r['damper_energy_J']:7.0f}{tail}")
+    print(f"\nmean over the random-road cases{'':>8} a_w    DLC  stroke   change vs best passive:    a_w    DLC "
+          f"stroke DLC@a_w (cases)")
+    for m in result.means:
+        if m["controller"].startswith("passive"):
+            print(f"{m['controller']:>20} {m['a_w_m_s2']:17.3f} {m['dlc']:6.3f} {1e3 * m['peak_stroke_m']:7.1f}")
+            continue
+        print(f"{m['controller']:>20} {m['a_w_m_s2']:17.3f} {m['dlc']:6.3f} {1e3 * m['peak_stroke_m']:7.1f}"
+              f"   {'':>22} {m['a_w_m_s2_change_pct']:+6.1f} {m['dlc_change_pct']:+6.1f} "
+              f"{m['peak_stroke_m_change_pct']:+6.1f} {m['dlc_at_equal_comfort_change_pct']:+7.1f} "
+              f"({m['cases_at_equal_comfort']})")
     print("\nchange against the best passive setting of each figure (a_w: mostly the softest valve, DLC: the "
           "hardest);\nDLC@a_w: road holding against the passive family at the same comfort (nan: outside its range)")
     if result.checks:

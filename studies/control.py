@@ -174,6 +174,7 @@ class ControlResult:
 
     rows: list[dict]
     improvements: list[dict]
+    means: list[dict]
     transmissibility: list[Transmissibility] = field(repr=False)
     checks: list[dict]
     crossover_hz: float
@@ -221,6 +222,28 @@ def improvements(rows: list[dict]) -> list[dict]:
     return out
 
 
+def mean_over_roads(rows: list[dict], changes: list[dict]) -> list[dict]:
+    """Per controller, the means over the random-road cases of a_w, DLC, peak stroke and of
+    the changes against the best passive setting [%] (NaN-free means of what exists)."""
+    out = []
+    for name in dict.fromkeys(r["controller"] for r in rows):
+        mine = [r for r in rows if r["controller"] == name and r["event"] == ""]
+        if not mine:
+            continue
+        row = {"controller": name, "a_w_m_s2": float(np.mean([r["a_w_m_s2"] for r in mine])),
+               "dlc": float(np.mean([r["dlc"] for r in mine])),
+               "peak_stroke_m": float(np.mean([r["peak_stroke_m"] for r in mine]))}
+        cases = {r["case"] for r in mine}
+        ch = [c for c in changes if c["controller"] == name and c["case"] in cases]
+        for key in ("a_w_m_s2_change_pct", "dlc_change_pct", "peak_stroke_m_change_pct",
+                    "dlc_at_equal_comfort_change_pct"):
+            values = [c[key] for c in ch if math.isfinite(c[key])]
+            row[key] = float(np.mean(values)) if values else float("nan")
+        row["cases_at_equal_comfort"] = sum(math.isfinite(c["dlc_at_equal_comfort_change_pct"]) for c in ch)
+        out.append(row)
+    return out
+
+
 def theory_checks(tr: dict[str, Transmissibility], rows: list[dict], vehicle: VehicleParameters) -> list[dict]:
     """What the theory says, held against the results (each with its numbers and a verdict).
 
@@ -230,8 +253,9 @@ def theory_checks(tr: dict[str, Transmissibility], rows: list[dict], vehicle: Ve
       soft and medium;
     * ADD lowers the body gain above the body resonance (the 2-8 Hz band where Wk weighs
       most) below passive medium and hard;
-    * SH-ADD's a_w is the closest of the classic laws to the best of them (mean over the
-      random roads).
+    * SH-ADD's a_w is the lowest of the two-state laws (skyhook, groundhook, ADD, SH-ADD;
+      mean over the random roads), which is Savaresi and Spelta's comparison; the
+      continuously variable laws are listed beside it.
     """
     fb, fw = vehicle.body_frequency, vehicle.wheel_hop_frequency
     body_band, wheel_band, above = (0.5 * fb, 2.0 * fb), (0.7 * fw, 1.4 * fw), (2.0, 8.0)
@@ -255,14 +279,13 @@ def theory_checks(tr: dict[str, Transmissibility], rows: list[dict], vehicle: Ve
             lambda t: t.mean("body", above), "|z_b/z_r|")
     random = [r for r in rows if r["event"] == ""]
     laws = [c for c in dict.fromkeys(r["controller"] for r in random) if not c.startswith("passive")]
-    if "SH-ADD" in laws and len(laws) > 1:
+    two_state = [c for c in ("skyhook", "groundhook", "ADD") if c in laws]
+    if "SH-ADD" in laws and two_state:
         mean_aw = {c: float(np.mean([r["a_w_m_s2"] for r in random if r["controller"] == c])) for c in laws}
-        best = min(mean_aw.values())
-        gap = {c: v / best - 1.0 for c, v in mean_aw.items()}
-        others = [c for c in laws if c != "SH-ADD"]
-        checks.append({"claim": "SH-ADD comes closest to the best comfort of the classic laws (mean a_w)",
+        checks.append({"claim": "SH-ADD comes closest to the best comfort of the classic two-state laws (mean a_w; "
+                                "Savaresi and Spelta compare two-state laws: skyhook, groundhook, ADD)",
                        "controller": "SH-ADD", "value": mean_aw["SH-ADD"], "unit": "m/s^2", "references": mean_aw,
-                       "holds": all(gap["SH-ADD"] <= gap[c] for c in others)})
+                       "holds": all(mean_aw["SH-ADD"] < mean_aw[c] for c in two_state)})
     return checks
 
 
@@ -302,7 +325,7 @@ def run_control(
     transmissibility_duration : float
         Length of the class C, 72 km/h run the transmissibilities come from [s] (0: none).
     tune_crossover : bool
-        Choose SH-ADD's crossover from 1-6 Hz by a_w on a class C road of another seed
+        Choose SH-ADD's crossover from 0.5-6 Hz by a_w on a class C road of another seed
         (Savaresi and Spelta tune it per car).
     seed : int
         Seed of the transmissibility and tuning roads.
@@ -322,7 +345,7 @@ def run_control(
             tuning = ControlCase("tuning", 20.0, 20.0, seed + 1000, "C")
             env = make_env(tuning, vehicle, params, fidelity=fidelity, control_rate=control_rate)
             scores = {}
-            for f in (1.0, 1.5, 2.0, 3.0, 4.0, 6.0):
+            for f in (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0):
                 law = SHADD(force_map, 2.0 * math.pi * f)
                 scores[f] = ride_summary(run_episode(env, law.policy(env.observation_names), tuning.seed), vehicle,
                                          skip=_SKIP)["a_w_m_s2"]
@@ -359,7 +382,9 @@ def run_control(
                 "cases": [c.__dict__ for c in cases], "controllers": [c.name for c in controllers],
                 "transmissibility_duration_s": transmissibility_duration, "seed": seed,
                 "sh_add_crossover_Hz": crossover_hz, "crossover_tuned": tuned}
-    return ControlResult(rows=rows, improvements=improvements(rows), transmissibility=list(trans.values()),
+    changes = improvements(rows)
+    return ControlResult(rows=rows, improvements=changes, means=mean_over_roads(rows, changes),
+                         transmissibility=list(trans.values()),
                          checks=theory_checks(trans, rows, vehicle), crossover_hz=crossover_hz, settings=settings)
 
 
@@ -431,7 +456,8 @@ class ControlWriter(StudyWriter):
         figures = []
         summary = {"settings": settings, "rows": self.rows}
         if result is not None:
-            summary.update(settings=result.settings, improvements=result.improvements, theory_checks=result.checks)
+            summary.update(settings=result.settings, mean_over_roads=result.means, improvements=result.improvements,
+                           theory_checks=result.checks)
             if result.improvements:
                 imp = CsvAppender(self.out_dir / "improvements.csv", list(result.improvements[0]))
                 imp.rows([list(r.values()) for r in result.improvements])
