@@ -122,6 +122,12 @@ def limits_from_map(force_map: ForceMap, band: tuple[float, float] = (0.05, 1.0)
     return Limits(c_min=float(max(soft.min(), 1e-6)), c_max=float(hard.max()))
 
 
+def _positive(owner: str, key: str, value, unit: str = "N s/m") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{owner}: {key} = {value!r} {unit} must be > 0")
+    return float(value)
+
+
 class Controller:
     """A semi-active controller: measured signals -> valve command in [0, 1].
 
@@ -222,9 +228,7 @@ class SkyhookContinuous(_MapController):
 
     def __init__(self, force_map: ForceMap, c_sky: float, limits: Limits | None = None) -> None:
         super().__init__(force_map, limits)
-        if not (isinstance(c_sky, (int, float)) and math.isfinite(c_sky) and c_sky > 0.0):
-            raise ValueError(f"SkyhookContinuous: c_sky = {c_sky!r} N s/m must be > 0")
-        self.c_sky = float(c_sky)
+        self.c_sky = _positive("SkyhookContinuous", "c_sky", c_sky)
 
     def command(self, signals: Mapping[str, float]) -> float:
         zs, v = signals["body_velocity"], signals["stroke_velocity"]
@@ -257,12 +261,11 @@ class HybridSkyGround(_MapController):
     def __init__(self, force_map: ForceMap, c_sky: float, c_ground: float, alpha: float = 0.5,
                  limits: Limits | None = None) -> None:
         super().__init__(force_map, limits)
-        for key, value in (("c_sky", c_sky), ("c_ground", c_ground)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-                raise ValueError(f"HybridSkyGround: {key} = {value!r} N s/m must be > 0")
-        if not (isinstance(alpha, (int, float)) and 0.0 <= alpha <= 1.0):
+        self.c_sky = _positive("HybridSkyGround", "c_sky", c_sky)
+        self.c_ground = _positive("HybridSkyGround", "c_ground", c_ground)
+        if isinstance(alpha, bool) or not (isinstance(alpha, (int, float)) and 0.0 <= alpha <= 1.0):
             raise ValueError(f"HybridSkyGround: alpha = {alpha!r} must be in [0, 1]")
-        self.c_sky, self.c_ground, self.alpha = float(c_sky), float(c_ground), float(alpha)
+        self.alpha = float(alpha)
 
     def command(self, signals: Mapping[str, float]) -> float:
         zs, zu, v = signals["body_velocity"], signals["wheel_velocity"], signals["stroke_velocity"]
@@ -304,9 +307,7 @@ class SHADD(_MapController):
 
     def __init__(self, force_map: ForceMap, crossover: float, limits: Limits | None = None) -> None:
         super().__init__(force_map, limits)
-        if not (isinstance(crossover, (int, float)) and math.isfinite(crossover) and crossover > 0.0):
-            raise ValueError(f"SHADD: crossover = {crossover!r} rad/s must be > 0")
-        self.crossover = float(crossover)
+        self.crossover = _positive("SHADD", "crossover", crossover, "rad/s")
 
     def command(self, signals: Mapping[str, float]) -> float:
         v = signals["stroke_velocity"]

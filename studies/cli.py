@@ -322,6 +322,18 @@ def _run_bump(args) -> int:
     return 0
 
 
+def _add_road_grid_options(p: argparse.ArgumentParser, speeds: list[float]) -> None:
+    """Damper, vehicle, and the classes x speeds x duration of the random-road studies."""
+    _add_damper_options(p)
+    _add_vehicle_options(p)
+    p.add_argument("--classes", type=_words, default=["B", "C", "D"], metavar="CLASS",
+                   help="ISO 8608 classes A-H, comma separated")
+    p.add_argument("--speeds", type=_float_list("km/h"), default=speeds, metavar="KMH",
+                   help="speeds [km/h], comma separated")
+    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S",
+                   help="simulated time per road case [s] (> 3 s; the first 2 s are left out)")
+
+
 def _road_parser(sub) -> None:
     p = sub.add_parser(
         "road", help="ISO 8608 road classes by speeds: comfort and road holding, PSDs",
@@ -331,14 +343,7 @@ def _road_parser(sub) -> None:
                     "summary.json, road_psd.png and road_speed.png into --out.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    _add_damper_options(p)
-    _add_vehicle_options(p)
-    p.add_argument("--classes", type=_words, default=["B", "C", "D"], metavar="CLASS",
-                   help="ISO 8608 classes A-H, comma separated")
-    p.add_argument("--speeds", type=_float_list("km/h"), default=[30.0, 60.0, 90.0, 120.0], metavar="KMH",
-                   help="speeds [km/h], comma separated")
-    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S",
-                   help="simulated time per case [s] (> 3 s; the first 2 s are left out)")
+    _add_road_grid_options(p, speeds=[30.0, 60.0, 90.0, 120.0])
     p.add_argument("--seed", type=int, default=0, help="seed of the random roads (reproducible)")
     p.add_argument("--out", type=Path, default=Path("results/road"), metavar="DIR",
                    help="output folder (created if missing)")
@@ -611,14 +616,7 @@ def _control_parser(sub) -> None:
                     "summary.json, tradeoff.png and transmissibility.png into --out.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    _add_damper_options(p)
-    _add_vehicle_options(p)
-    p.add_argument("--classes", type=_words, default=["B", "C", "D"], metavar="CLASS",
-                   help="ISO 8608 classes A-H, comma separated")
-    p.add_argument("--speeds", type=_float_list("km/h"), default=[50.0, 90.0], metavar="KMH",
-                   help="speeds [km/h], comma separated")
-    p.add_argument("--duration", type=_positive("s"), default=20.0, metavar="S",
-                   help="simulated time per road case [s] (> 3 s; the first 2 s are left out)")
+    _add_road_grid_options(p, speeds=[50.0, 90.0])
     p.add_argument("--bump", default="half_sine", help="event of the bump case ('none' for no bump)")
     p.add_argument("--bump-speed", type=_positive("km/h"), default=40.0, metavar="KMH", help="bump speed [km/h]")
     p.add_argument("--transmissibility-duration", type=_nonnegative("s"), default=60.0, metavar="S",
