@@ -199,6 +199,11 @@ def build_model(vehicle: VehicleParameters, damper_static_force: float = 0.0) ->
     damper_static_force : float
         The damper's rod force at rest at mid-stroke [N], tension positive (the gas force).
     """
+    return build_spec(vehicle, damper_static_force).compile()
+
+
+def build_spec(vehicle: VehicleParameters, damper_static_force: float = 0.0) -> mujoco.MjSpec:
+    """The editable model of :func:`build_model` (an ``MjSpec``, e.g. to attach many cars)."""
     if not isinstance(vehicle, VehicleParameters):
         raise TypeError(f"vehicle must be a VehicleParameters (see envs.load_vehicle), got {type(vehicle).__name__}")
     import dataclasses
@@ -231,4 +236,4 @@ def build_model(vehicle: VehicleParameters, damper_static_force: float = 0.0) ->
            (L0 - s.compression_travel - stops.progressive_after, _FAR))
     spring("rebound_stop", stops.rate, (0.0, L0 + s.rebound_travel))
     spring("rebound_stop_progressive", stops.progressive_rate, (0.0, L0 + s.rebound_travel + stops.progressive_after))
-    return spec.compile()
+    return spec

@@ -1,0 +1,442 @@
+"""Many quarter cars stepped together: MuJoCo's batch over multi-car models, dampers vectorised.
+
+Layout
+------
+``N`` cars are packed ``per_model`` to a MuJoCo model (each car attached at the origin with a
+prefix, so its bodies, tendons and actuators are those of :func:`envs.vehicle.build_spec`
+for its own vehicle and damper), and the ``ceil(N / per_model)`` models are stepped by
+:class:`mujoco.batch.Batch` on a thread pool. Both slide joints of a car have diagonal mass
+entries and every force element belongs to one car, so a car computes exactly what it
+computes alone. The per-step work of the simulator's loop (damper at mid-step, tyre damping,
+road, logging) runs for all cars in two compiled kernels (:mod:`envs._batch_kernels`), in
+parallel, with the same floating-point operations in the same order.
+
+Result: a car in a batch follows its single-car trajectory (:class:`envs.simulator.Drive`)
+bit for bit, whatever the batch size, the packing or the thread count
+(``tests/test_batch.py``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch
+
+from damper import LinearDamper
+from damper.models import QuasiStaticDamper, _Hydraulic
+
+from . import _batch_kernels as kern
+from .roads import RoadProfile
+from .simulator import RECORD, QuarterCar, RunResult, _positive_real, _real, _step_count
+from .vehicle import GRAVITY, build_spec
+
+__all__ = ["BatchDrive", "CarBatch"]
+
+_CHUNK = 256  # physics steps of road input computed at a time (memory: N x chunk x 3 floats)
+
+
+class CarBatch:
+    """N quarter cars, each with its own vehicle and damper, to be driven together.
+
+    Parameters
+    ----------
+    cars : sequence of QuarterCar
+        The cars (their dampers are copied: the batch keeps its own state). All must share
+        the physics step, the integrator and the damper fidelity; parameters may differ.
+    per_model : int, optional
+        Cars per MuJoCo model (default: the batch split evenly over the threads, at most 64).
+    threads : int, optional
+        Threads for MuJoCo and the damper kernels (default: all cores).
+
+    Raises
+    ------
+    ValueError
+        For an empty batch, a car that is not a QuarterCar, mixed timesteps, integrators or
+        damper fidelities (naming the first car that differs).
+    """
+
+    def __init__(self, cars: Sequence[QuarterCar], *, per_model: int | None = None,
+                 threads: int | None = None) -> None:
+        cars = list(cars)
+        if not cars:
+            raise ValueError("CarBatch: give at least one car")
+        for i, car in enumerate(cars):
+            if not isinstance(car, QuarterCar):
+                raise ValueError(f"CarBatch: cars[{i}] is a {type(car).__name__}, not an envs.QuarterCar")
+        first = cars[0]
+        h, integrator = first.timestep, first.vehicle.simulation.integrator
+        kind = _kind(first.damper)
+        for i, car in enumerate(cars):
+            if car.timestep != h:
+                raise ValueError(f"CarBatch: cars[{i}] has timestep {car.timestep!r} s, cars[0] {h!r} s (one step for all)")
+            if car.vehicle.simulation.integrator != integrator:
+                raise ValueError(f"CarBatch: cars[{i}] integrates with {car.vehicle.simulation.integrator}, "
+                                 f"cars[0] with {integrator}")
+            if _kind(car.damper) != kind:
+                raise ValueError(f"CarBatch: cars[{i}] has a {car.damper.fidelity} damper, cars[0] a "
+                                 f"{first.damper.fidelity} one (one fidelity per batch)")
+        self.cars = cars
+        self.size = len(cars)
+        self.timestep = h
+        self.kind = kind
+        self.threads = max(1, int(threads or os.cpu_count() or 1))
+        per = per_model or min(64, math.ceil(self.size / self.threads))
+        if not (isinstance(per, int) and per >= 1):
+            raise ValueError(f"CarBatch: per_model = {per_model!r} must be an integer >= 1")
+        self.per_model = per = min(per, self.size)
+        self.models = _models(cars, per)
+        self._batch = Batch(self.models[0], nsim=len(self.models), nthread=self.threads)
+        if any(m is not self.models[0] for m in self.models):
+            self._batch.set_models(self.models)
+        m = self.models[0]
+
+        def ids(kind_obj, name, attr=None):
+            out = np.array([mujoco.mj_name2id(m, kind_obj, f"car{j}/{name}") for j in range(per)])
+            if np.any(out < 0):
+                raise RuntimeError(f"CarBatch: element {name} missing in the multi-car model")
+            return out if attr is None else getattr(m, attr)[out]
+
+        joint = mujoco.mjtObj.mjOBJ_JOINT
+        self._jb, self._jw = ids(joint, "body_z", "jnt_qposadr"), ids(joint, "wheel_z", "jnt_qposadr")
+        self._ib, self._iw = ids(joint, "body_z", "jnt_dofadr"), ids(joint, "wheel_z", "jnt_dofadr")
+        self._ad = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
+        self._at = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
+        self._mo = ids(mujoco.mjtObj.mjOBJ_BODY, "road", "body_mocapid")
+        b = self._batch
+        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._mocap, self._qacc = b.bind("mocap_pos"), b.bind("qacc")
+        self.k_t = np.array([c.vehicle.tyre.rate for c in cars])
+        self.c_t = np.array([c.vehicle.tyre.damping for c in cars])
+        self.radius = np.array([c.vehicle.tyre.radius for c in cars])
+        self.gap = np.array([c.vehicle.tyre.radius - c.layout.hub_height for c in cars])
+        self.static_forces = np.array([c._static_damper_force for c in cars])
+
+    def __len__(self) -> int:
+        return self.size
+
+
+def _kind(damper) -> int:
+    if isinstance(damper, QuasiStaticDamper):
+        return kern.KIND_QUASI_STATIC
+    if isinstance(damper, _Hydraulic):
+        return kern.KIND_DYNAMIC
+    if isinstance(damper, LinearDamper):
+        return kern.KIND_LINEAR
+    raise ValueError(f"CarBatch: damper {type(damper).__name__} has no batch kernel (dynamic, quasi-static, linear)")
+
+
+def _models(cars: list[QuarterCar], per: int) -> list[mujoco.MjModel]:
+    """Multi-car models, ``per`` cars each; the last one padded with copies of the last car.
+    Groups with the same vehicles and damper gas forces share one compiled model."""
+    groups = []
+    for start in range(0, len(cars), per):
+        group = cars[start:start + per]
+        groups.append(group + [group[-1]] * (per - len(group)))
+    cache: dict = {}
+    models = []
+    first = cars[0].vehicle.simulation
+    for group in groups:
+        key = tuple((c.vehicle, c._static_damper_force) for c in group)
+        if key not in cache:
+            parent = mujoco.MjSpec()
+            parent.option.timestep = first.timestep
+            parent.option.integrator = {"Euler": mujoco.mjtIntegrator.mjINT_EULER,
+                                        "RK4": mujoco.mjtIntegrator.mjINT_RK4}[first.integrator]
+            parent.option.gravity = [0.0, 0.0, -GRAVITY]
+            for j, (vehicle, static_force) in enumerate(key):
+                # every car at the origin: its geometry (and so its arithmetic) is that of a single car
+                parent.attach(build_spec(vehicle, static_force), prefix=f"car{j}/", frame=parent.worldbody.add_frame())
+            cache[key] = parent.compile()
+        models.append(cache[key])
+    return models
+
+
+def _per_car(name: str, value, n: int, check) -> list:
+    if isinstance(value, (list, tuple, np.ndarray)):
+        values = list(value)
+        if len(values) != n:
+            raise ValueError(f"BatchDrive: {name} has {len(values)} entries for {n} cars")
+    else:
+        values = [value] * n
+    return [check(f"{name}[{i}]", v) for i, v in enumerate(values)]
+
+
+class BatchDrive:
+    """A batch of cars driven over their roads together, a few physics steps at a time.
+
+    The batch counterpart of :class:`envs.simulator.Drive`: each car has its own road,
+    speed, start and valve command; :meth:`hold` advances every live car by the same number
+    of steps; :meth:`restart` starts one car afresh on a new road (the vector env's autoreset).
+
+    Parameters
+    ----------
+    batch : CarBatch
+    roads : RoadProfile or sequence of RoadProfile
+        One road for all cars, or one per car.
+    speeds : float or sequence of float
+        [m/s], > 0.
+    duration : float
+        Longest a car drives [s]; each road must cover it.
+    commands : float or sequence of float
+        Valve commands the dampers start settled at, in [0, 1].
+    starts : float or sequence, optional
+        Distance on each road where its tyre starts [m].
+    record : bool
+        Keep every physics sample of every car (``N x steps x 10`` floats; off for pure
+        throughput).
+    on_error : {"raise", "mark"}
+        A car that leaves its model (bottoming out, tyre through the road) raises
+        ``ValueError`` naming the car, or (``"mark"``) stops where it is: its message in
+        :attr:`errors`, the other cars go on.
+    """
+
+    def __init__(self, batch: CarBatch, roads, speeds, duration: float, *, commands=0.0, starts=None,
+                 record: bool = True, on_error: str = "raise") -> None:
+        if not isinstance(batch, CarBatch):
+            raise ValueError(f"BatchDrive: batch must be an envs.batch.CarBatch, got {type(batch).__name__}")
+        if on_error not in ("raise", "mark"):
+            raise ValueError(f"BatchDrive: on_error = {on_error!r} (valid: 'raise', 'mark')")
+        n = batch.size
+        self.batch, self.on_error, self.record = batch, on_error, bool(record)
+
+        def road_check(name, road):
+            if not isinstance(road, RoadProfile):
+                raise ValueError(f"BatchDrive: {name} must be an envs.RoadProfile, got {type(road).__name__}")
+            return road
+
+        self.roads = _per_car("roads", roads, n, road_check)
+        self.speeds = np.array(_per_car("speeds", speeds, n, _positive_real))
+        self.duration = _positive_real("duration", duration)
+        h = batch.timestep
+        self.n_steps = _step_count(self.duration, h)
+        u0 = np.array(_per_car("commands", commands, n, _real))
+        self._check_commands(u0)
+        start_list = [None] * n if starts is None else _per_car("starts", starts, n, _real)
+        self.starts = np.array([float(r.distance[0]) if s is None else s for r, s in zip(self.roads, start_list)])
+        self.levels = np.zeros(n)
+        for c in range(n):
+            self._check_road(c)
+        self._rk4 = batch.cars[0].vehicle.simulation.integrator == "RK4"
+        # per-car state of the loop
+        self.force = np.zeros(n)
+        self.a_rel = np.zeros(n)
+        self.a_wheel = np.zeros(n)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.alive = np.ones(n, dtype=np.bool_)
+        self.error_code = np.zeros(n, dtype=np.int64)
+        self.error_x = np.zeros(n)
+        self.errors: dict[int, str] = {}
+        self._scratch = np.zeros((n, kern.WIDTH))
+        self._command = u0.copy()
+        self._zr = np.zeros((n, _CHUNK))
+        self._zm = np.zeros((n, _CHUNK))
+        self._vr = np.zeros((n, _CHUNK))
+        self._column = np.zeros(n, dtype=np.int64)
+        self._log = np.zeros((n, self.n_steps, kern.WIDTH) if self.record else (1, 1, kern.WIDTH))
+        self._log_u = np.zeros((n, self.n_steps) if self.record else (1, 1))
+        # dampers: the batch's own copies, reset at rest with their commands
+        kind = batch.kind
+        self._kind = kind
+        if kind == kern.KIND_LINEAR:
+            self._bufs = np.zeros((1, 1))
+            self._lin_p = np.array([[c.damper.rebound_coefficient, c.damper.compression_coefficient,
+                                     c.damper.soft_ratio, math.exp(-h / c.damper.time_constant)] for c in batch.cars])
+            self._lin_s = np.zeros((n, 4))
+        else:
+            width = max(c.damper._buf.size for c in batch.cars)
+            self._bufs = np.zeros((n, width))
+            self._lin_p = self._lin_s = np.zeros((1, 4))
+        self._b = batch._batch
+        self._b.reset()
+        # padding cars of the last model rest at equilibrium under their gas force
+        ctrl = self._ctrl_all()
+        for k in range(ctrl.shape[0]):
+            for j in range(batch.per_model):
+                c = min(k * batch.per_model + j, n - 1)
+                ctrl[k, batch._ad[j]] = -batch.static_forces[c]
+        for c in range(n):
+            self._reset_car(c, float(u0[c]))
+
+    # ---- set-up ------------------------------------------------------------------------
+
+    def _ctrl_all(self) -> np.ndarray:
+        return self.batch._ctrl
+
+    @staticmethod
+    def _check_commands(u: np.ndarray) -> None:
+        inside = (u >= 0.0) & (u <= 1.0)
+        if not np.all(inside):
+            bad = int(np.flatnonzero(~inside)[0])
+            raise ValueError(f"command[{bad}] = {float(u[bad])!r} must be in [0, 1]")
+
+    def _check_road(self, c: int) -> None:
+        road, x0, speed = self.roads[c], self.starts[c], self.speeds[c]
+        h = self.batch.timestep
+        need = x0 + speed * (h * (self.n_steps - 1) + h)
+        if not (road.distance[0] <= x0 and need <= road.distance[-1] + 1e-9):
+            raise ValueError(f"car {c}: road '{road.name}' covers {road.distance[0]:g} ... {road.distance[-1]:g} m; "
+                             f"{self.duration:g} s at {speed:g} m/s from {x0:g} m needs up to {need:g} m")
+        self.levels[c] = float(road.height_at(x0))
+
+    def _reset_car(self, c: int, command: float) -> None:
+        """Car ``c`` at rest in static equilibrium, its damper settled at ``command``."""
+        batch = self.batch
+        k, j = divmod(c, batch.per_model)
+        damper = batch.cars[c].damper
+        if self._kind == kern.KIND_LINEAR:
+            self._lin_s[c] = (command, 0.0, 0.0, 0.0)  # LinearDamper.reset at rest
+            self.force[c] = 0.0
+        else:
+            local = damper.copy()
+            local.reset(0.0, 0.0, command)
+            self._bufs[c, :local._buf.size] = local._buf
+            self.force[c] = local.force
+        batch._qpos[k, batch._jb[j]] = 0.0
+        batch._qpos[k, batch._jw[j]] = 0.0
+        batch._qvel[k, batch._ib[j]] = 0.0
+        batch._qvel[k, batch._iw[j]] = 0.0
+        batch._ctrl[k, batch._ad[j]] = -self.force[c]
+        batch._ctrl[k, batch._at[j]] = 0.0
+        batch._mocap[k, batch._mo[j]] = 0.0
+        self.a_rel[c] = 0.0
+        self.a_wheel[c] = 0.0
+        self.steps[c] = 0
+        self.alive[c] = True
+        self.error_code[c] = 0
+        self.errors.pop(c, None)
+        self._command[c] = command
+        self._fill(c)
+
+    def _fill(self, c: int) -> None:
+        """Road input of car ``c`` for its next chunk of steps (the expressions of Drive)."""
+        h = self.batch.timestep
+        s0 = int(self.steps[c])
+        count = min(_CHUNK, self.n_steps - s0)
+        if count <= 0:
+            return
+        road, x0, speed, level = self.roads[c], self.starts[c], self.speeds[c], self.levels[c]
+        t = h * np.arange(s0, s0 + count)
+        zr = road.height_at(x0 + speed * t) - level
+        self._zr[c, :count] = zr
+        self._vr[c, :count] = (road.height_at(x0 + speed * (t + h)) - level - zr) / h
+        self._zm[c, :count] = road.height_at(x0 + speed * (t + 0.5 * h)) - level if self._rk4 else zr
+        self._column[c] = 0
+
+    def restart(self, car: int, road: RoadProfile | None = None, speed: float | None = None, *,
+                command: float = 0.0, start: float | None = None) -> None:
+        """Start car ``car`` afresh (static equilibrium, step 0), on a new road and speed if given."""
+        if not (isinstance(car, (int, np.integer)) and 0 <= car < self.batch.size):
+            raise ValueError(f"BatchDrive.restart: car = {car!r} must be in 0 ... {self.batch.size - 1}")
+        c = int(car)
+        if road is not None:
+            if not isinstance(road, RoadProfile):
+                raise ValueError(f"BatchDrive.restart: road must be an envs.RoadProfile, got {type(road).__name__}")
+            self.roads[c] = road
+            self.starts[c] = float(road.distance[0]) if start is None else _real("start", start)
+        elif start is not None:
+            self.starts[c] = _real("start", start)
+        if speed is not None:
+            self.speeds[c] = _positive_real("speed", speed)
+        command = _real("command", command)
+        self._check_commands(np.array([command]))
+        self._check_road(c)
+        self._reset_car(c, command)
+
+    # ---- stepping ------------------------------------------------------------------------
+
+    def hold(self, commands, steps: int) -> None:
+        """Advance every live car ``steps`` physics steps with its valve command held.
+
+        Parameters
+        ----------
+        commands : float or array_like, shape (N,)
+            In [0, 1].
+        steps : int
+            >= 1; no car may go past the drive's length.
+        """
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise ValueError(f"steps = {steps!r} must be an integer >= 1")
+        u = np.broadcast_to(np.asarray(commands, dtype=float), (self.batch.size,))
+        self._check_commands(u)
+        self._command[:] = u
+        if int(self.steps[self.alive].max(initial=0)) + steps > self.n_steps:
+            raise ValueError(f"{steps} more physics steps go beyond the drive's {self.n_steps}")
+        b = self.batch
+        for _ in range(steps):
+            refill = np.flatnonzero(self.alive & (self._column >= _CHUNK))
+            for c in refill:
+                self._fill(int(c))
+            kern.pre_step(b.timestep, b._qpos, b._qvel, b._ctrl, b._mocap, b.per_model, b._jb, b._jw, b._ib, b._iw,
+                          b._ad, b._at, b._mo, self._kind, self._bufs, self._lin_p, self._lin_s, self._command,
+                          self._zr, self._zm, self._vr, self._column, self.steps, b.k_t, b.c_t, b.radius, b.gap,
+                          self.force, self.a_rel, self.a_wheel, self.alive, self.error_code, self.error_x,
+                          self._scratch)
+            self._b.step()
+            kern.post_step(self._b_qacc(), b.per_model, b._ib, b._iw, self.alive, self.a_rel, self.a_wheel,
+                           self._scratch, self.steps, self._column, self._log, self._log_u, self._command,
+                           self.record)
+            if self.error_code.any():
+                self._collect_errors()
+
+    def _b_qacc(self) -> np.ndarray:
+        return self.batch._qacc
+
+    def _collect_errors(self) -> None:
+        h = self.batch.timestep
+        for c in np.flatnonzero(self.error_code):
+            c = int(c)
+            code, value = int(self.error_code[c]), float(self.error_x[c])
+            self.error_code[c] = 0
+            i = int(self.steps[c])
+            where = (f"at t = {i * h:.4g} s, {self.starts[c] + self.speeds[c] * i * h:.4g} m along road "
+                     f"'{self.roads[c].name}'")
+            if code == kern.ERR_TYRE:
+                message = (f"car {c}: the tyre is compressed by {value:.3g} m, beyond its radius "
+                           f"{self.batch.radius[c]:g} m: the wheel went through the road {where}")
+            else:
+                damper = self.batch.cars[c].damper
+                lo, hi = damper.position_limits if isinstance(damper, _Hydraulic) else (-math.inf, math.inf)
+                if not lo <= value <= hi:
+                    message = (f"car {c}: damper position {value:.4g} m is outside its admissible range "
+                               f"[{lo:.3g}, {hi:.3g}] m {where} (the suspension bottomed out through its bump stop "
+                               "beyond the damper's travel)")
+                else:
+                    message = f"car {c}: the damper model failed (no converged step) {where}"
+            self.errors[c] = message
+            if self.on_error == "raise":
+                raise ValueError(message)
+
+    # ---- results -----------------------------------------------------------------------
+
+    @property
+    def last(self) -> np.ndarray:
+        """Each car's last physics sample, (N, 10) in the order of :data:`envs.simulator.RECORD`."""
+        return self._scratch
+
+    def result(self, car: int) -> RunResult:
+        """Time histories of car ``car`` (needs ``record=True``)."""
+        if not self.record:
+            raise ValueError("BatchDrive.result: this drive was made with record=False")
+        c = int(car)
+        n = int(self.steps[c])
+        h = self.batch.timestep
+        road, x0, speed, level = self.roads[c], self.starts[c], self.speeds[c], self.levels[c]
+        t = h * np.arange(n)
+        zr = road.height_at(x0 + speed * t) - level
+        vr = (road.height_at(x0 + speed * (t + h)) - level - zr) / h
+        rec = self._log[c, :n]
+        return RunResult(
+            time=t, road_height=zr, road_velocity=vr, body_position=rec[:, 0].copy(), body_velocity=rec[:, 2].copy(),
+            body_acceleration=rec[:, 4].copy(), wheel_position=rec[:, 1].copy(), wheel_velocity=rec[:, 3].copy(),
+            wheel_acceleration=rec[:, 5].copy(), stroke=rec[:, 6].copy(), stroke_velocity=rec[:, 7].copy(),
+            damper_force=rec[:, 8].copy(), tyre_force=rec[:, 9].copy(), contact=rec[:, 9] > 0.0,
+            command=self._log_u[c, :n].copy(), pressures={}, speed=float(speed),
+            static_tyre_force=self.batch.cars[c].static_tyre_force, road_name=road.name)
+
+
+assert RECORD == ("body_position", "wheel_position", "body_velocity", "wheel_velocity", "body_acceleration",
+                  "wheel_acceleration", "stroke", "stroke_velocity", "damper_force", "tyre_force")
