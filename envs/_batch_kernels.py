@@ -7,9 +7,16 @@ trajectory of the same car driven alone bit for bit (``tests/test_batch.py``).
 
 from __future__ import annotations
 
-from numba import njit, prange
+import os
 
-from damper._kernels import dynamic_step_buffer, quasi_static_step_buffer
+# the kernels alternate with MuJoCo's own thread pool every physics step: OpenMP threads
+# that spin-wait after a parallel loop would take the cores MuJoCo needs (measured: 25-50 %
+# slower batches). Only a default: a user's setting wins. Read when numba starts its pool.
+os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
+from numba import njit, prange  # noqa: E402
+
+from damper._kernels import P_MAX_SUBSTEP, P_TABLE_N, dynamic_step, quasi_static_step  # noqa: E402
 
 KIND_DYNAMIC, KIND_QUASI_STATIC, KIND_LINEAR = 0, 1, 2
 ERR_NONE, ERR_TYRE, ERR_DAMPER = 0, 1, 2
@@ -35,10 +42,15 @@ def linear_step(p, s, velocity, dt, command):
 
 
 @njit(parallel=True, cache=True)
-def pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, kind, bufs, lin_p, lin_s,
-             command, zr, zm, vr, column, steps, k_t, c_t, radius, gap, force, a_rel, a_wheel, alive, error,
-             error_x, scratch):
-    """Sample each live car's damper at mid-step, set its actuators and its road (before mj_step)."""
+def pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, kind, states, params, tables,
+             set_of, lin_p, lin_s, command, zr, zm, vr, column, steps, k_t, c_t, radius, gap, force, a_rel, a_wheel,
+             alive, error, error_x, scratch):
+    """Sample each live car's damper at mid-step, set its actuators and its road (before mj_step).
+
+    Hydraulic dampers: each car's state row ``states[c]`` with the parameters and passage
+    tables of its parameter set ``set_of[c]`` (shared by the cars that have the same
+    damper, so a large homogeneous batch keeps one set of tables in cache).
+    """
     half = 0.5 * h
     for c in prange(alive.size):
         if not alive[c]:
@@ -58,10 +70,14 @@ def pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, 
             # the force is held over the step: the damper sampled at the step's middle
             v_mid = v + half * a_rel[c]
             x_mid = x + half * v_mid
-            if kind == KIND_DYNAMIC:
-                f = dynamic_step_buffer(bufs[c], x_mid, v_mid, h, u)
-            elif kind == KIND_QUASI_STATIC:
-                f = quasi_static_step_buffer(bufs[c], x_mid, v_mid, h, u)
+            if kind != KIND_LINEAR:
+                s = set_of[c]
+                P = params[s]
+                T = tables[s, :, :, :int(P[P_TABLE_N])]
+                if kind == KIND_DYNAMIC:
+                    f = dynamic_step(states[c], P, T, x_mid, v_mid, h, u, P[P_MAX_SUBSTEP])
+                else:
+                    f = quasi_static_step(states[c], P, T, x_mid, v_mid, h, u)
             else:
                 f = linear_step(lin_p[c], lin_s[c], v_mid, h, u)
             if f != f:

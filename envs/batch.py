@@ -242,13 +242,24 @@ class BatchDrive:
         kind = batch.kind
         self._kind = kind
         if kind == kern.KIND_LINEAR:
-            self._bufs = np.zeros((1, 1))
+            self._states = self._params = np.zeros((1, 1))
+            self._tables = np.zeros((1, 4, 4, 1))
+            self._set_of = np.zeros(n, dtype=np.int64)
             self._lin_p = np.array([[c.damper.rebound_coefficient, c.damper.compression_coefficient,
                                      c.damper.soft_ratio, math.exp(-h / c.damper.time_constant)] for c in batch.cars])
             self._lin_s = np.zeros((n, 4))
         else:
-            width = max(c.damper._buf.size for c in batch.cars)
-            self._bufs = np.zeros((n, width))
+            # one row of state per car; parameters and tables once per distinct damper
+            sets: dict[bytes, int] = {}
+            self._set_of = np.array([sets.setdefault(c.damper._P.tobytes(), len(sets)) for c in batch.cars])
+            first_of = {s: c for c, s in reversed(list(enumerate(self._set_of.tolist())))}
+            dampers = [batch.cars[first_of[s]].damper for s in range(len(sets))]
+            n_max = max(d._T.shape[2] for d in dampers)
+            self._params = np.array([d._P for d in dampers])
+            self._tables = np.zeros((len(dampers), 4, 4, n_max))
+            for s, d in enumerate(dampers):
+                self._tables[s, :, :, :d._T.shape[2]] = d._T
+            self._states = np.zeros((n, dampers[0]._S.size))
             self._lin_p = self._lin_s = np.zeros((1, 4))
         self._b = batch._batch
         self._b.reset()
@@ -293,7 +304,7 @@ class BatchDrive:
         else:
             local = damper.copy()
             local.reset(0.0, 0.0, command)
-            self._bufs[c, :local._buf.size] = local._buf
+            self._states[c] = local._S
             self.force[c] = local.force
         batch._qpos[k, batch._jb[j]] = 0.0
         batch._qpos[k, batch._jw[j]] = 0.0
@@ -371,7 +382,8 @@ class BatchDrive:
             for c in refill:
                 self._fill(int(c))
             kern.pre_step(b.timestep, b._qpos, b._qvel, b._ctrl, b._mocap, b.per_model, b._jb, b._jw, b._ib, b._iw,
-                          b._ad, b._at, b._mo, self._kind, self._bufs, self._lin_p, self._lin_s, self._command,
+                          b._ad, b._at, b._mo, self._kind, self._states, self._params, self._tables, self._set_of,
+                          self._lin_p, self._lin_s, self._command,
                           self._zr, self._zm, self._vr, self._column, self.steps, b.k_t, b.c_t, b.radius, b.gap,
                           self.force, self.a_rel, self.a_wheel, self.alive, self.error_code, self.error_x,
                           self._scratch)

@@ -1,0 +1,108 @@
+"""The batch engine: N cars together follow the N single-car trajectories bit for bit."""
+
+import numpy as np
+import pytest
+
+from damper import DynamicDamper, LinearDamper, QuasiStaticDamper, preset
+from envs import QuarterCar, RoadEvent, event_road, iso8608_road, vehicle_preset
+from envs.batch import BatchDrive, CarBatch
+
+SIGNALS = ("body_position", "body_velocity", "body_acceleration", "wheel_position", "wheel_velocity",
+           "wheel_acceleration", "stroke", "stroke_velocity", "damper_force", "tyre_force", "command")
+
+
+def _dampers(fidelity):
+    """Three different dampers of one fidelity (different parameters: own tables)."""
+    if fidelity == "linear":
+        return [LinearDamper(1500, 600, soft_ratio=0.3), LinearDamper(1200, 900, soft_ratio=0.5),
+                LinearDamper(2000, soft_ratio=1.0, time_constant=0.02)]
+    cls = DynamicDamper if fidelity == "dynamic" else QuasiStaticDamper
+    base = preset()
+    return [cls(base), cls(base.replace(**{"semi_active.time_constant": 0.02})),
+            cls(base.replace(**{"gas.charge_pressure": 0.8 * base.gas.charge_pressure}))]
+
+
+@pytest.mark.parametrize("fidelity", ["dynamic", "quasi-static", "linear"])
+def test_a_batch_gives_the_single_runs_bit_for_bit(fidelity):
+    """Five cars (different dampers, masses, roads, speeds and command sequences), packed two
+    to a model (so one model is padded): each matches its own QuarterCar.run exactly. Same
+    operations in the same order on the same inputs: the equality is exact, not a tolerance."""
+    dampers = _dampers(fidelity)
+    vehicles = [vehicle_preset(), vehicle_preset().replace(**{"masses.sprung": 400.0}),
+                vehicle_preset().replace(**{"tyre.rate": 250e3})]
+    n_cars, steps = 5, 1500
+    cars = [QuarterCar(vehicles[i % 3], dampers[i % 3].copy() if fidelity != "linear" else _dampers("linear")[i % 3])
+            for i in range(n_cars)]
+    roads = [iso8608_road("CDBCA"[i], 200.0, seed=i) for i in range(n_cars)]
+    speeds = [8.0 + 3.0 * i for i in range(n_cars)]
+    commands = np.random.default_rng(0).uniform(0.0, 1.0, (n_cars, steps // 10))
+    drive = BatchDrive(CarBatch(cars, per_model=2), roads, speeds, steps * 1e-3, commands=commands[:, 0])
+    for k in range(steps // 10):
+        drive.hold(commands[:, k], 10)
+    for c in range(n_cars):
+        alone = QuarterCar(vehicles[c % 3], _dampers(fidelity)[c % 3])
+        run = alone.run(roads[c], speeds[c], steps * 1e-3, command=np.repeat(commands[c], 10), record_pressures=False)
+        mine = drive.result(c)
+        for name in SIGNALS:
+            assert np.array_equal(getattr(mine, name), getattr(run, name)), (c, name)
+
+
+def test_packing_and_threads_do_not_change_the_result():
+    cars = [QuarterCar(damper=DynamicDamper()) for _ in range(4)]
+    road = iso8608_road("C", 200.0, seed=3)
+    outs = []
+    for per_model, threads in ((1, 1), (4, 2), (3, 2)):
+        drive = BatchDrive(CarBatch(cars, per_model=per_model, threads=threads), road, [10.0, 12.0, 14.0, 16.0], 1.0)
+        drive.hold([0.0, 0.3, 0.6, 1.0], 1000)
+        outs.append(np.array([drive.result(c).body_acceleration for c in range(4)]))
+    assert np.array_equal(outs[0], outs[1]) and np.array_equal(outs[0], outs[2])
+
+
+def test_restart_is_a_fresh_single_run():
+    """A car restarted mid-batch on a new road drives exactly as a new single car would."""
+    cars = [QuarterCar(damper=DynamicDamper()) for _ in range(2)]
+    drive = BatchDrive(CarBatch(cars), iso8608_road("B", 200.0, seed=1), 15.0, 1.0)
+    drive.hold(0.5, 300)
+    new_road = iso8608_road("D", 200.0, seed=9)
+    drive.restart(1, new_road, 12.0, command=0.2)
+    drive.hold(0.2, 700)
+    run = QuarterCar(damper=DynamicDamper()).run(new_road, 12.0, 0.7, command=0.2, record_pressures=False)
+    assert np.array_equal(drive.result(1).body_acceleration, run.body_acceleration)
+    assert drive.steps.tolist() == [1000, 700]
+
+
+def test_a_car_that_leaves_its_model_is_named_or_marked():
+    kerb = event_road([(2.0, RoadEvent("half_sine", 0.2, 0.3))], 60.0)  # bottoms out at 72 km/h
+    flat = event_road([], 60.0)
+    cars = [QuarterCar(damper=DynamicDamper()) for _ in range(2)]
+    drive = BatchDrive(CarBatch(cars), [flat, kerb], 20.0, 1.0)
+    with pytest.raises(ValueError, match=r"car 1: damper position .* bottomed out"):
+        drive.hold(1.0, 1000)
+    drive = BatchDrive(CarBatch(cars), [flat, kerb], 20.0, 1.0, on_error="mark")
+    drive.hold(1.0, 1000)
+    assert list(drive.errors) == [1] and drive.steps[0] == 1000 and drive.steps[1] < 1000
+    assert drive.result(0).time.size == 1000
+
+
+@pytest.mark.parametrize(("call", "match"), [
+    (lambda: CarBatch([]), "at least one car"),
+    (lambda: CarBatch([QuarterCar(), "car"]), r"cars\[1\]"),
+    (lambda: CarBatch([QuarterCar(), QuarterCar(damper=LinearDamper())]), "one fidelity"),
+    (lambda: CarBatch([QuarterCar(), QuarterCar(vehicle_preset().replace(**{"simulation.timestep": 5e-4}))]),
+     "timestep"),
+    (lambda: BatchDrive(CarBatch([QuarterCar()]), event_road([], 10.0), 20.0, 1.0), "car 0: road"),
+    (lambda: BatchDrive(CarBatch([QuarterCar()] * 2), event_road([], 50.0), [10.0], 1.0), "speeds has 1"),
+    (lambda: BatchDrive(CarBatch([QuarterCar()]), event_road([], 50.0), 10.0, 1.0, commands=1.5), "command"),
+    (lambda: BatchDrive(CarBatch([QuarterCar()]), event_road([], 50.0), -1.0, 1.0), "speeds"),
+])
+def test_bad_input_is_a_clear_error(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_holding_past_the_end_or_a_bad_command_is_refused():
+    drive = BatchDrive(CarBatch([QuarterCar()]), event_road([], 50.0), 10.0, 0.1)
+    with pytest.raises(ValueError, match="beyond"):
+        drive.hold(0.0, 101)
+    with pytest.raises(ValueError, match="command"):
+        drive.hold(float("nan"), 1)
