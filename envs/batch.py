@@ -359,8 +359,8 @@ class BatchDrive:
 
     # ---- stepping ------------------------------------------------------------------------
 
-    def hold(self, commands, steps: int) -> None:
-        """Advance every live car ``steps`` physics steps with its valve command held.
+    def hold(self, commands, steps: int, cars: np.ndarray | None = None) -> None:
+        """Advance live cars ``steps`` physics steps with their valve commands held.
 
         Parameters
         ----------
@@ -368,31 +368,61 @@ class BatchDrive:
             In [0, 1].
         steps : int
             >= 1; no car may go past the drive's length.
+        cars : array of bool, shape (N,), optional
+            Only these cars move; the others keep their state exactly (MuJoCo steps whole
+            models, so their positions and velocities are put back afterwards).
         """
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
             raise ValueError(f"steps = {steps!r} must be an integer >= 1")
         u = np.broadcast_to(np.asarray(commands, dtype=float), (self.batch.size,))
         self._check_commands(u)
-        self._command[:] = u
-        if int(self.steps[self.alive].max(initial=0)) + steps > self.n_steps:
+        active = self.alive.copy() if cars is None else self.alive & np.asarray(cars, dtype=bool)
+        if int(self.steps[active].max(initial=0)) + steps > self.n_steps:
             raise ValueError(f"{steps} more physics steps go beyond the drive's {self.n_steps}")
+        self._command[active] = u[active]
         b = self.batch
+        frozen = np.flatnonzero(~active)
+        if frozen.size:
+            kept = self._state_of(frozen)
         for _ in range(steps):
-            refill = np.flatnonzero(self.alive & (self._column >= _CHUNK))
+            refill = np.flatnonzero(active & (self._column >= _CHUNK))
             for c in refill:
                 self._fill(int(c))
             kern.pre_step(b.timestep, b._qpos, b._qvel, b._ctrl, b._mocap, b.per_model, b._jb, b._jw, b._ib, b._iw,
                           b._ad, b._at, b._mo, self._kind, self._states, self._params, self._tables, self._set_of,
                           self._lin_p, self._lin_s, self._command,
                           self._zr, self._zm, self._vr, self._column, self.steps, b.k_t, b.c_t, b.radius, b.gap,
-                          self.force, self.a_rel, self.a_wheel, self.alive, self.error_code, self.error_x,
+                          self.force, self.a_rel, self.a_wheel, active, self.error_code, self.error_x,
                           self._scratch)
             self._b.step()
-            kern.post_step(self._b_qacc(), b.per_model, b._ib, b._iw, self.alive, self.a_rel, self.a_wheel,
+            kern.post_step(self._b_qacc(), b.per_model, b._ib, b._iw, active, self.a_rel, self.a_wheel,
                            self._scratch, self.steps, self._column, self._log, self._log_u, self._command,
                            self.record)
             if self.error_code.any():
+                failed = np.flatnonzero(self.error_code)
+                self.alive[failed] = False
                 self._collect_errors()
+        if frozen.size:
+            self._set_state(frozen, kept)
+
+    def _where(self, cars: np.ndarray) -> tuple:
+        b = self.batch
+        k, j = np.divmod(cars, b.per_model)
+        return k, j
+
+    def _state_of(self, cars: np.ndarray) -> np.ndarray:
+        """Positions and velocities of ``cars`` (the whole MuJoCo state of a quarter car)."""
+        b = self.batch
+        k, j = self._where(cars)
+        return np.stack([b._qpos[k, b._jb[j]], b._qpos[k, b._jw[j]], b._qvel[k, b._ib[j]], b._qvel[k, b._iw[j]]])
+
+    def _set_state(self, cars: np.ndarray, state: np.ndarray) -> None:
+        b = self.batch
+        k, j = self._where(cars)
+        b._qpos[k, b._jb[j]] = state[0]
+        b._qpos[k, b._jw[j]] = state[1]
+        b._qvel[k, b._ib[j]] = state[2]
+        b._qvel[k, b._iw[j]] = state[3]
 
     def _b_qacc(self) -> np.ndarray:
         return self.batch._qacc

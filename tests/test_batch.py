@@ -106,3 +106,16 @@ def test_holding_past_the_end_or_a_bad_command_is_refused():
         drive.hold(0.0, 101)
     with pytest.raises(ValueError, match="command"):
         drive.hold(float("nan"), 1)
+
+
+def test_cars_left_out_of_a_hold_keep_their_state_exactly():
+    cars = [QuarterCar(damper=DynamicDamper()) for _ in range(3)]
+    road = iso8608_road("C", 200.0, seed=2)
+    drive = BatchDrive(CarBatch(cars, per_model=3), road, 15.0, 1.0, commands=0.4)
+    drive.hold(0.4, 200)
+    drive.hold(0.4, 300, cars=np.array([True, False, True]))  # car 1 waits (same model as the others)
+    drive.hold(0.4, 500, cars=np.array([False, True, False]))
+    drive.hold(0.4, 300, cars=np.array([False, True, False]))
+    run = QuarterCar(damper=DynamicDamper()).run(road, 15.0, 1.0, command=0.4, record_pressures=False)
+    for c in range(3):
+        assert np.array_equal(drive.result(c).stroke, run.stroke[:drive.steps[c]]), c
