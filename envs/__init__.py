@@ -59,5 +59,6 @@ if "QuarterCarSemiActive-v0" not in _registry:
     _register(
         id="QuarterCarSemiActive-v0",
         entry_point="envs.semi_active:QuarterCarSemiActiveEnv",
+        vector_entry_point="envs.vector:QuarterCarSemiActiveVectorEnv",  # gymnasium.make_vec(..., "vector_entry_point")
         max_episode_steps=1000,  # 10 s at the default 100 Hz control rate (the env's episode_duration)
     )

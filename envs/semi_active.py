@@ -103,27 +103,28 @@ _WIDTH = len(RECORD)
 
 
 @njit(cache=True)
-def _reward_terms(flat: np.ndarray, sos: np.ndarray, state: np.ndarray, geometry: np.ndarray) -> tuple:
+def _reward_terms(block: np.ndarray, sos: np.ndarray, state: np.ndarray, geometry: np.ndarray) -> tuple:
     """Mean squared comfort, road-holding and travel terms of a block of physics samples.
 
-    ``flat`` holds the samples in the order of :data:`RECORD`; the Wk filter's ``state``
-    advances in place (the same biquads as :class:`WeightingFilter`). One compiled call per
-    control step keeps the env's own cost small beside the physics steps it runs.
+    ``block`` holds one sample per row in the order of :data:`RECORD`; the Wk filter's
+    ``state`` advances in place (the same biquads as :class:`WeightingFilter`). One compiled
+    call per control step keeps the env's own cost small beside the physics steps it runs;
+    the vector env calls it per car on the batch's log.
     """
     static, c_start, c_span, r_start, r_span = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
-    n = flat.size // _WIDTH
+    n = block.shape[0]
     comfort = holding = travel = 0.0
     for k in range(n):
-        y = flat[k * _WIDTH + _I_ACC]
+        y = block[k, _I_ACC]
         for s in range(sos.shape[0]):
             out = sos[s, 0] * y + state[s, 0]
             state[s, 0] = sos[s, 1] * y - sos[s, 4] * out + state[s, 1]
             state[s, 1] = sos[s, 2] * y - sos[s, 5] * out
             y = out
         comfort += y * y
-        load = (flat[k * _WIDTH + _I_TYRE] - static) / static
+        load = (block[k, _I_TYRE] - static) / static
         holding += load * load
-        x = flat[k * _WIDTH + _I_STROKE]
+        x = block[k, _I_STROKE]
         over = max(-x - c_start, 0.0) / c_span + max(x - r_start, 0.0) / r_span
         travel += over * over
     return comfort / n, holding / n, travel / n
@@ -324,8 +325,9 @@ class QuarterCarSemiActiveEnv(gym.Env):
 
     # ---- episode ------------------------------------------------------------------
 
-    def _draw_road(self) -> tuple[RoadProfile, float]:
-        rng = self.np_random
+    def _draw_road(self, rng: np.random.Generator | None = None) -> tuple[RoadProfile, float]:
+        """An episode's road and speed from ``rng`` (default: the env's generator)."""
+        rng = self.np_random if rng is None else rng
         low, high = self.speed_range
         speed = low if low == high else float(rng.uniform(low, high))
         if self.fixed_road is not None:
@@ -400,8 +402,9 @@ class QuarterCarSemiActiveEnv(gym.Env):
             taken = drive.steps_done - (self._step_count * k + 1)
             reason = str(exc)
         if taken > 0:
-            comfort, holding, travel = _reward_terms(np.array(drive._log[-taken * _WIDTH:]), self._filter.sos,
-                                                     self._filter._state, self._travel_geometry)
+            block = np.array(drive._log[-taken * _WIDTH:]).reshape(taken, _WIDTH)
+            comfort, holding, travel = _reward_terms(block, self._filter.sos, self._filter._state,
+                                                     self._travel_geometry)
         else:
             comfort = holding = travel = 0.0
         r_comfort = -self.comfort_weight * comfort

@@ -1,0 +1,242 @@
+"""Native vector environment: many semi-active quarter cars stepped in one call.
+
+``QuarterCarSemiActiveVectorEnv(num_envs, **env_kwargs)`` is the batched counterpart of
+:class:`envs.semi_active.QuarterCarSemiActiveEnv` (same keywords, spaces, reward and
+episodes): all cars run on one :class:`envs.batch.CarBatch`, so a step is a few compiled
+calls for every car instead of a Python loop per car. Autoreset is gymnasium's next-step
+mode: the step after an episode ends resets that car (its action ignored, reward 0,
+``terminated`` and ``truncated`` False, the reset's observation and info). With the same
+seeds and actions it returns what ``gymnasium.vector.SyncVectorEnv`` over the single env
+returns, bit for bit (``tests/test_vector.py``).
+
+Seeding: ``reset(seed=s)`` seeds car ``i`` with ``s + i`` (as gymnasium's vector envs do);
+a list gives one seed per car.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.vector.utils import batch_space
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from numba import njit, prange
+
+from .batch import BatchDrive, CarBatch
+from .metrics import ride_summary
+from .semi_active import SENSORS, QuarterCarSemiActiveEnv, _reward_terms
+from .simulator import QuarterCar
+
+__all__ = ["QuarterCarSemiActiveVectorEnv"]
+
+
+@njit(parallel=True, cache=True)
+def _rewards(log, stop, taken, mask, sos, states, geometry, out):
+    """Reward terms of each car in ``mask`` over its last ``taken`` logged samples."""
+    for c in prange(mask.size):
+        if mask[c] and taken[c] > 0:
+            block = log[c, stop[c] - taken[c]:stop[c]]
+            comfort, holding, travel = _reward_terms(block, sos, states[c], geometry)
+            out[c, 0] = comfort
+            out[c, 1] = holding
+            out[c, 2] = travel
+
+
+class QuarterCarSemiActiveVectorEnv(VectorEnv):
+    """``num_envs`` semi-active quarter cars in one batch (see the module docstring).
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of cars, >= 1.
+    threads : int, optional
+        Threads of the batch (default: all cores).
+    max_episode_steps : int, optional
+        Truncate episodes after this many steps (as gymnasium's TimeLimit; ``make_vec``
+        passes the registered 1000); the episode's own length applies when shorter.
+    **env_kwargs
+        Keywords of :class:`envs.semi_active.QuarterCarSemiActiveEnv` (``render_mode`` must
+        be None: render a single env instead).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int, *, threads: int | None = None, max_episode_steps: int | None = None,
+                 **env_kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"QuarterCarSemiActiveVectorEnv: num_envs = {num_envs!r} must be an integer >= 1")
+        if env_kwargs.get("render_mode") is not None:
+            raise ValueError("QuarterCarSemiActiveVectorEnv: render_mode must be None (render a single env)")
+        self.template = template = QuarterCarSemiActiveEnv(**env_kwargs)  # checks every keyword
+        self.num_envs = int(num_envs)
+        self.single_observation_space = template.observation_space
+        self.single_action_space = template.action_space
+        self.observation_space = batch_space(template.observation_space, self.num_envs)
+        self.action_space = batch_space(template.action_space, self.num_envs)
+        self.observation_names = template.observation_names
+        self.render_mode = None
+        proto = template.car
+        cars = []
+        for _ in range(self.num_envs):
+            car = object.__new__(QuarterCar)  # the template's car with a damper of its own
+            car.__dict__.update(proto.__dict__)
+            car.damper = proto.damper.copy()
+            cars.append(car)
+        self.batch = CarBatch(cars, threads=threads)
+        self._k = template.steps_per_action
+        # gymnasium.make_vec passes the registered limit: it acts as a TimeLimit would
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(
+                max_episode_steps, (int, np.integer)) or max_episode_steps < 1):
+            raise ValueError(f"QuarterCarSemiActiveVectorEnv: max_episode_steps = {max_episode_steps!r} must be an "
+                             "integer >= 1")
+        self._limit = min(template.episode_steps, max_episode_steps or template.episode_steps)
+        self._h = template._h
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._drive: BatchDrive | None = None
+        self._filters = np.zeros((self.num_envs, *template._filter._state.shape))
+        self._count = np.zeros(self.num_envs, dtype=np.int64)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._sensor_index = np.array(template._sensor_index)
+        self._terms = np.zeros((self.num_envs, 3))
+
+    # ---- episodes -------------------------------------------------------------------
+
+    def _seed(self, seed: Any) -> None:
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"QuarterCarSemiActiveVectorEnv: {len(seeds)} seeds for {self.num_envs} envs")
+        for i, s in enumerate(seeds):
+            if s is not None or self._rngs[i] is None:  # as gymnasium.Env.reset: keep the generator without a seed
+                self._rngs[i], _ = seeding.np_random(s)
+
+    def reset(self, *, seed: Any = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        self._seed(seed)
+        t = self.template
+        episodes = [t._draw_road(rng) for rng in self._rngs]
+        roads = [road for road, _ in episodes]
+        speeds = [speed for _, speed in episodes]
+        physics_steps = t.episode_steps * self._k + 1
+        self._drive = BatchDrive(self.batch, roads, speeds, physics_steps * self._h, commands=0.0, record=True,
+                                 on_error="mark")
+        self._filters[:] = 0.0
+        self._count[:] = 0
+        self._autoreset[:] = False
+        self._drive.hold(0.0, 1)
+        everyone = np.ones(self.num_envs, dtype=bool)
+        return self._observe(), self._reset_info(everyone)
+
+    def _reset_info(self, mask: np.ndarray) -> dict:
+        info: dict = {}
+        drive = self._drive
+        for c in np.flatnonzero(mask):
+            info = self._add_info(info, {"road": drive.roads[c].name, "speed_m_s": float(drive.speeds[c])}, int(c))
+        return info
+
+    def _restart(self, cars: np.ndarray) -> None:
+        t = self.template
+        for c in cars:
+            road, speed = t._draw_road(self._rngs[c])
+            self._drive.restart(int(c), road, speed, command=0.0)
+            self._filters[c] = 0.0
+            self._count[c] = 0
+        mask = np.zeros(self.num_envs, dtype=bool)
+        mask[cars] = True
+        self._drive.hold(0.0, 1, cars=mask)
+
+    def _observe(self) -> np.ndarray:
+        t, drive = self.template, self._drive
+        obs = drive.last[:, self._sensor_index]
+        if t.preview:
+            ahead = np.array(t.preview)
+            extra = np.empty((self.num_envs, ahead.size))
+            for c in range(self.num_envs):
+                road = drive.roads[c]
+                x = drive.starts[c] + drive.speeds[c] * (drive.steps[c] - 1) * self._h
+                extra[c] = road.height_at(x + ahead) - float(road.height_at(x))
+            obs = np.concatenate([obs, extra], axis=1)
+        if t._noise is not None:
+            for c in range(self.num_envs):
+                obs[c] = obs[c] + t._noise * self._rngs[c].standard_normal(obs.shape[1])
+        np.clip(obs, -t._high64, t._high64, out=obs)
+        return obs.astype(np.float32)
+
+    # ---- stepping -------------------------------------------------------------------
+
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        try:
+            a = np.asarray(actions, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"QuarterCarSemiActiveVectorEnv: actions {actions!r} must be numbers of shape "
+                             f"({self.num_envs}, 1)") from None
+        if a.shape not in ((self.num_envs, 1), (self.num_envs,)):
+            raise ValueError(f"QuarterCarSemiActiveVectorEnv: actions of shape {a.shape} must have shape "
+                             f"({self.num_envs}, 1) (one valve command per car)")
+        u = a.reshape(self.num_envs)
+        bad = ~((u >= 0.0) & (u <= 1.0))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"QuarterCarSemiActiveVectorEnv: action of env {i} = {u[i]!r} must be a valve command "
+                             "in [0, 1]")
+        return u
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        if self._drive is None:
+            raise RuntimeError("QuarterCarSemiActiveVectorEnv: call reset() before step()")
+        u = self._check_actions(actions)
+        t, drive = self.template, self._drive
+        resetting = self._autoreset.copy()
+        stepping = ~resetting
+        before = drive.steps.copy()
+        alive_before = drive.alive.copy()
+        if resetting.any():
+            self._restart(np.flatnonzero(resetting))
+        if stepping.any():
+            drive.hold(u, self._k, cars=stepping)
+        taken = np.where(stepping, drive.steps - before, 0)
+        self._terms[:] = 0.0
+        _rewards(drive._log, drive.steps, taken, stepping, t._filter.sos, self._filters, t._travel_geometry,
+                 self._terms)
+        left = stepping & alive_before & ~drive.alive
+        r_comfort = -t.comfort_weight * self._terms[:, 0]
+        r_holding = -t.road_holding_weight * self._terms[:, 1]
+        r_travel = -t.travel_weight * self._terms[:, 2] - np.where(left, t.leave_penalty, 0.0)
+        rewards = np.where(stepping, r_comfort + r_holding + r_travel, 0.0)
+        self._count[stepping] += 1
+        terminated = left
+        truncated = stepping & ~left & (self._count >= self._limit)
+        info = {"reward_comfort": np.where(stepping, r_comfort, 0.0), "_reward_comfort": stepping.copy(),
+                "reward_road_holding": np.where(stepping, r_holding, 0.0), "_reward_road_holding": stepping.copy(),
+                "reward_travel": np.where(stepping, r_travel, 0.0), "_reward_travel": stepping.copy(),
+                "command": np.where(stepping, u, 0.0), "_command": stepping.copy(),
+                "time_s": np.where(stepping, drive.steps * self._h, 0.0), "_time_s": stepping.copy()}
+        if resetting.any():
+            info.update(self._reset_info(resetting))
+        ended = terminated | truncated
+        # the rare per-car entries go through gymnasium's own merge (dicts of arrays + masks)
+        for c in np.flatnonzero(ended):
+            extra = {}
+            if left[c]:
+                extra["left_model"] = drive.errors.get(int(c), "")
+            run = drive.result(int(c))
+            extra["ride_summary"] = ride_summary(run, t.vehicle) if run.time.size >= 2 else {}
+            info = self._add_info(info, extra, int(c))
+        self._autoreset = ended
+        return self._observe(), rewards, terminated, truncated, info
+
+    def history(self, env: int):
+        """Physics-rate time histories of car ``env``'s current (or last) episode."""
+        if self._drive is None:
+            raise RuntimeError("QuarterCarSemiActiveVectorEnv: no episode yet (call reset())")
+        return self._drive.result(env)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._drive = None
+
+
+assert set(SENSORS)  # the observation table is the single env's

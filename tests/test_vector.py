@@ -1,0 +1,96 @@
+"""The native vector env: gymnasium's vector semantics, and the single env's rollouts bit for bit."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs  # noqa: F401  (registers the env)
+from envs import RoadEvent, event_road
+from envs.vector import QuarterCarSemiActiveVectorEnv
+
+KW = {"episode_duration": 0.3, "events": True, "sensor_noise": 0.01, "preview": (1.0,),
+      "observe": ("body_velocity",)}
+
+
+def _both(n, steps, seed, **kwargs):
+    """The same seeds and actions through SyncVectorEnv (single envs) and the native vector env."""
+    actions = np.random.default_rng(1).uniform(0.0, 1.0, (steps, n, 1)).astype(np.float32)
+    out = []
+    for venv in (gym.vector.SyncVectorEnv([lambda: gym.make("QuarterCarSemiActive-v0", **kwargs)] * n),
+                 QuarterCarSemiActiveVectorEnv(n, **kwargs)):
+        obs, info = venv.reset(seed=seed)
+        trace = [(obs, None, None, None, info)]
+        for a in actions:
+            trace.append(venv.step(a))
+        venv.close()
+        out.append(trace)
+    return out
+
+
+def test_rollouts_equal_sync_vector_env_over_autoresets():
+    """30-step episodes, 80 steps: every car ends and autoresets twice (next-step mode)."""
+    sync, native = _both(3, 80, seed=11, **KW)
+    for k, (a, b) in enumerate(zip(sync, native)):
+        assert np.array_equal(a[0], b[0]), k  # observations
+        if k:
+            for i in (1, 2, 3):  # rewards, terminated, truncated
+                assert np.array_equal(a[i], b[i]), (k, i)
+            for key in ("reward_comfort", "reward_road_holding", "reward_travel"):
+                assert np.array_equal(a[4].get(key, np.zeros(3)), b[4].get(key, np.zeros(3))), (k, key)
+    ended = np.array([step[2] | step[3] for step in native[1:]])
+    assert np.all(ended.sum(axis=0) >= 2)  # every car ended (and was autoreset) at least twice
+    k = next(k for k, step in enumerate(native) if k and (step[2][0] or step[3][0]))
+    assert native[k][4]["ride_summary"]["a_w_m_s2"][0] == sync[k][4]["ride_summary"]["a_w_m_s2"][0]
+    assert native[0][4]["road"].tolist() == sync[0][4]["road"].tolist()  # the same drawn roads
+
+
+def test_terminations_equal_sync_vector_env():
+    road = event_road([(2.0, RoadEvent("half_sine", 0.2, 0.3))], 80.0)  # bottoms every car out at 72 km/h
+    sync, native = _both(2, 60, seed=0, road=road, speed_range=20.0, episode_duration=1.0)
+    terminated = np.array([step[2] for step in native[1:]])
+    assert terminated.any()
+    for a, b in zip(sync[1:], native[1:]):
+        for i in (0, 1, 2, 3):
+            assert np.array_equal(a[i], b[i])
+
+
+def test_spaces_and_make_vec():
+    venv = gym.make_vec("QuarterCarSemiActive-v0", num_envs=4, vectorization_mode="vector_entry_point",
+                        episode_duration=0.5)
+    assert isinstance(venv.unwrapped, QuarterCarSemiActiveVectorEnv)
+    assert venv.observation_space.shape == (4, 4) and venv.action_space.shape == (4, 1)
+    obs, _ = venv.reset(seed=0)
+    assert venv.observation_space.contains(obs)
+    obs, reward, terminated, truncated, _ = venv.step(venv.action_space.sample())
+    assert venv.observation_space.contains(obs) and reward.shape == (4,) and reward.dtype == np.float64
+    venv.close()
+
+
+def test_vector_wrappers():
+    venv = QuarterCarSemiActiveVectorEnv(2, episode_duration=0.2)
+    venv = gym.wrappers.vector.RecordEpisodeStatistics(gym.wrappers.vector.NormalizeObservation(venv))
+    venv.reset(seed=0)
+    for _ in range(21):
+        _, _, _, truncated, info = venv.step(np.full((2, 1), 0.5, np.float32))
+        if truncated.any():
+            break
+    assert info["episode"]["l"].tolist() == [20, 20]
+
+
+@pytest.mark.parametrize(("actions", "match"), [
+    (np.zeros((3, 1)), "shape"),
+    (np.array([[0.5], [np.nan]]), "env 1"),
+    (np.array([[0.5], [1.5]]), "env 1"),
+])
+def test_bad_actions(actions, match):
+    venv = QuarterCarSemiActiveVectorEnv(2, episode_duration=0.2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=match):
+        venv.step(actions)
+
+
+def test_bad_keywords():
+    with pytest.raises(ValueError, match="num_envs"):
+        QuarterCarSemiActiveVectorEnv(0)
+    with pytest.raises(ValueError, match="road_classes"):
+        QuarterCarSemiActiveVectorEnv(2, road_classes="Z")
