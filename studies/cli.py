@@ -450,7 +450,10 @@ def _add_scenario_options(p: argparse.ArgumentParser, study: str, seed_help: str
     p.add_argument("--contact-length", type=_nonnegative("m"), default=0.2, metavar="M",
                    help="tyre enveloping: road averaged over this length [m]; 0 for a point contact")
     _add_base_options(p)
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="threads of the batch engine on this machine (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run the batches as tasks on this Dask distributed scheduler (the [cluster] extra)")
     p.add_argument("--out", type=Path, default=Path(f"results/{study}"), metavar="DIR",
                    help="output folder; the same folder resumes the same study")
 
@@ -499,7 +502,7 @@ def _run_sweep(args) -> int:
     plan = make_plan(ranges, samples=args.lhs, seed=args.seed, **scenario)
     _check_out(args.out)
     try:
-        rows = run_sweep(plan, args.out, workers=args.workers)
+        rows = run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler)
     except KeyboardInterrupt:
         print(f"qcar sweep: interrupted; finished cases are in {args.out}/results.csv (run again to resume)",
               file=sys.stderr)
@@ -564,7 +567,7 @@ def _run_uncertainty(args) -> int:
                      contact_length=args.contact_length, **_bases(args))
     _check_out(args.out)
     try:
-        rows = run_sweep(plan, args.out, workers=args.workers)
+        rows = run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler)
     except KeyboardInterrupt:
         print(f"qcar uncertainty: interrupted; finished samples are in {args.out}/results.csv (run again to resume)",
               file=sys.stderr)

@@ -1,9 +1,10 @@
 """Parameter sweep: damper or vehicle parameters over a grid or a Latin hypercube.
 
 Every case runs the same road (an ISO 8608 class at a speed) and records the comfort and
-road-holding figures; the cases run in parallel on all cores, each row is written to
-``results.csv`` the moment it finishes, and a sweep started again in the same folder with
-the same plan skips the cases already there (resume). The trade-off of comfort (a_w)
+road-holding figures; the cases run in batches on the batch engine (all cores), or as tasks
+on a Dask cluster, each batch's rows written to ``results.csv`` the moment it finishes, and
+a sweep started again in the same folder with the same plan skips the cases already there
+(resume). The trade-off of comfort (a_w)
 against road holding (DLC) is drawn with its Pareto front.
 """
 
@@ -14,7 +15,6 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -27,7 +27,7 @@ from envs import vehicle_preset
 
 from ._output import CsvAppender, write_json
 
-__all__ = ["SweepPlan", "pareto_front", "parse_range", "run_sweep"]
+__all__ = ["SweepPlan", "case_parameters", "pareto_front", "parse_range", "run_cases", "run_sweep"]
 
 FIGURES = ("a_w_m_s2", "vdv_m_s1_75", "dlc", "min_tyre_load_N", "lift_off_fraction", "rms_stroke_m",
            "std_stroke_m", "mean_stroke_m", "peak_compression_m", "damper_mean_power_W")
@@ -140,12 +140,8 @@ def make_plan(ranges: list[tuple[str, float, float, int | None]], *, samples: in
                      **scenario)
 
 
-def _run_case(plan: SweepPlan, index: int) -> dict:
-    """One case in a worker process: build the car, drive the road, return the figures."""
-    from envs import QuarterCar, envelope, iso8608_road
-    from envs.metrics import ride_summary
-    from studies.bump import make_car
-
+def case_parameters(plan: SweepPlan, index: int):
+    """The damper and vehicle parameter sets of case ``index``."""
     damper_changes, vehicle_changes = {}, {}
     damper_base, vehicle_base = plan.bases()
     for name, value in zip(plan.names, plan.values[index]):
@@ -153,15 +149,51 @@ def _run_case(plan: SweepPlan, index: int) -> dict:
         target = damper_changes if kind == "damper" else vehicle_changes
         base = damper_base if kind == "damper" else vehicle_base
         target[field] = int(round(value)) if isinstance(_probe(base, field), int) else value
-    damper = damper_base.replace(**damper_changes)
-    vehicle = vehicle_base.replace(**vehicle_changes)
-    car: QuarterCar = make_car(vehicle, damper, plan.fidelity)
-    speed = plan.speed_kmh / 3.6
-    road = iso8608_road(plan.road_class, speed * plan.duration + 10.0, seed=plan.seed)
-    if plan.contact_length > 0.0:
-        road = envelope(road, plan.contact_length)
-    figures = ride_summary(car.run(road, speed, plan.duration, record_pressures=False), vehicle, skip=2.0)
-    return {"case": index, **dict(zip(plan.names, plan.values[index])), **{k: figures[k] for k in FIGURES}}
+    return damper_base.replace(**damper_changes), vehicle_base.replace(**vehicle_changes)
+
+
+def plan_road(plan: SweepPlan):
+    """The road every case drives (enveloped over the contact length)."""
+    from envs import envelope, iso8608_road
+
+    road = iso8608_road(plan.road_class, plan.speed_kmh / 3.6 * plan.duration + 10.0, seed=plan.seed)
+    return envelope(road, plan.contact_length) if plan.contact_length > 0.0 else road
+
+
+def run_cases(plan: SweepPlan, indices: list[int], threads: int | None = None) -> list[dict]:
+    """Cases ``indices`` of the plan driven together as one batch; their rows.
+
+    The unit of work of a sweep, on this machine and on a cluster alike. A car in a batch
+    drives exactly as it would alone (:mod:`envs.batch`), so rows do not depend on how the
+    cases are grouped or where they run.
+
+    Raises
+    ------
+    ValueError
+        When a case leaves the car's model (naming the case and where).
+    """
+    from envs.batch import BatchDrive, CarBatch
+    from envs.metrics import ride_summary
+    from studies.bump import make_car
+
+    params = [case_parameters(plan, i) for i in indices]
+    cars = [make_car(vehicle, damper, plan.fidelity) for damper, vehicle in params]
+    drive = BatchDrive(CarBatch(cars, threads=threads), plan_road(plan), plan.speed_kmh / 3.6, plan.duration,
+                       on_error="mark")
+    drive.hold(0.0, drive.n_steps)
+    rows = []
+    for c, index in enumerate(indices):
+        if c in drive.errors:
+            raise ValueError(f"case {index}: {drive.errors[c].split(': ', 1)[1]}")
+        figures = ride_summary(drive.result(c), params[c][1], skip=2.0)
+        rows.append({"case": index, **dict(zip(plan.names, plan.values[index])), **{k: figures[k] for k in FIGURES}})
+    return rows
+
+
+def batch_size(plan: SweepPlan, memory: float = 256e6) -> int:
+    """Cases per batch: the recorded histories (80 bytes a car-step) within ``memory`` bytes."""
+    steps = max(1, int(round(plan.duration * 1000.0)))
+    return int(min(512, max(8, memory // (80 * steps))))
 
 
 def road_iri(plan: SweepPlan) -> float:
@@ -200,14 +232,21 @@ def _done_cases(path: Path, columns: list[str]) -> dict[int, dict]:
     return {int(r["case"]): r for r in complete}
 
 
-def run_sweep(plan: SweepPlan, out_dir: Path, *, workers: int | None = None,
-              progress: Callable[[str], None] | None = None) -> list[dict]:
+def run_sweep(plan: SweepPlan, out_dir: Path, *, workers: int | None = None, scheduler: str | None = None,
+              batch: int | None = None, progress: Callable[[str], None] | None = None) -> list[dict]:
     """Run every case not yet in ``out_dir/results.csv``; returns all rows, in case order.
+
+    Cases run in batches (:func:`run_cases`): here one batch after the other on ``workers``
+    threads (default all cores), or, with ``scheduler`` (``tcp://HOST:PORT`` of a running
+    Dask distributed scheduler), as tasks on its workers. Each finished batch's rows are
+    written at once, so an interrupted or failed run keeps every finished batch and resumes
+    from there.
 
     Raises
     ------
     ValueError
-        If ``out_dir`` holds a different sweep (its ``plan.json`` differs).
+        If ``out_dir`` holds a different sweep (its ``plan.json`` differs), or a case leaves
+        the car's model.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -222,34 +261,66 @@ def run_sweep(plan: SweepPlan, out_dir: Path, *, workers: int | None = None,
     results_path = out_dir / "results.csv"
     columns = ["case", *plan.names, *FIGURES]
     done = _done_cases(results_path, columns)
-    if done:
-        writer = CsvAppender.reopen(results_path)
-    else:
-        writer = CsvAppender(results_path, columns)
     todo = [i for i in range(len(plan.values)) if i not in done]
+    size = batch or batch_size(plan)
+    if scheduler is not None:  # even chunks over the cluster's workers, so they all work
+        size = max(1, min(size, math.ceil(len(todo) / 8)))
+    chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
+    client = _connect(scheduler) if scheduler is not None else None
+    writer = CsvAppender.reopen(results_path) if done else CsvAppender(results_path, columns)
     say = progress or (lambda text: print(text, file=sys.stderr))
-    say(f"sweep: {len(plan.values)} cases, {len(done)} already done, {len(todo)} to run")
+    where = f"on the cluster at {scheduler}" if scheduler else f"here on {workers or os.cpu_count() or 1} threads"
+    say(f"sweep: {len(plan.values)} cases, {len(done)} already done, {len(todo)} to run in {len(chunks)} "
+        f"batches {where}")
     started = time.perf_counter()
     rows = dict(done)
-    workers = workers or os.cpu_count() or 1
+    finished = 0
+
+    def record(batch_rows: list[dict]) -> None:
+        nonlocal finished
+        writer.rows([[row[c] for c in columns] for row in batch_rows])
+        for row in batch_rows:
+            rows[row["case"]] = row
+        finished += len(batch_rows)
+        elapsed = time.perf_counter() - started
+        left = elapsed / finished * (len(todo) - finished)
+        say(f"sweep: {len(done) + finished}/{len(plan.values)} done, {elapsed:.0f} s elapsed, about {left:.0f} s left")
+
     try:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            pending = {pool.submit(_run_case, plan, i) for i in todo}
-            finished = 0
-            while pending:
-                complete, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in complete:
-                    row = future.result()
-                    writer.rows([[row[c] for c in columns]])
-                    rows[row["case"]] = row
-                    finished += 1
-                    elapsed = time.perf_counter() - started
-                    left = elapsed / finished * (len(todo) - finished)
-                    say(f"sweep: {len(done) + finished}/{len(plan.values)} done, {elapsed:.0f} s elapsed, "
-                        f"about {left:.0f} s left")
+        if client is None:
+            for chunk in chunks:
+                record(run_cases(plan, chunk, threads=workers))
+        else:
+            from dask.distributed import as_completed
+
+            futures = [client.submit(run_cases, plan, chunk, 1, pure=False) for chunk in chunks]
+            try:
+                for future in as_completed(futures):
+                    record(future.result())
+            finally:
+                client.cancel(futures)
     finally:
         writer.close()
+        if client is not None:
+            client.close()
     return [rows[i] for i in sorted(rows)]
+
+
+CONNECT_TIMEOUT = 20.0  # s to reach a scheduler before giving up
+
+
+def _connect(scheduler: str):
+    """A Dask client of the scheduler at ``scheduler`` (``tcp://HOST:PORT``)."""
+    if not (isinstance(scheduler, str) and "://" in scheduler):
+        raise ValueError(f"--scheduler {scheduler!r}: give the scheduler's address, e.g. tcp://10.0.0.5:8786")
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ValueError("--scheduler needs dask.distributed: pip install '.[cluster]'") from None
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})") from None
 
 
 def plot_tradeoff(rows: list[dict], ax=None):
