@@ -41,8 +41,7 @@ def linear_step(p, s, velocity, dt, command):
     return force
 
 
-@njit(parallel=True, cache=True)
-def pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, kind, states, params, tables,
+def _pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, kind, states, params, tables,
              set_of, lin_p, lin_s, command, zr, zm, vr, column, steps, k_t, c_t, radius, gap, force, a_rel, a_wheel,
              alive, error, error_x, scratch):
     """Sample each live car's damper at mid-step, set its actuators and its road (before mj_step).
@@ -86,7 +85,7 @@ def pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, 
                 error_x[c] = x_mid
                 continue
         ctrl[k, ad[j]] = -f
-        compression = gap[c] + zr[c, col] - zw
+        compression = gap[c] + zr[col, c] - zw
         if compression > 0.0:
             if compression >= radius[c]:
                 alive[c] = False
@@ -94,7 +93,7 @@ def pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, 
                 error_x[c] = compression
                 continue
             spring = k_t[c] * compression
-            damping = c_t[c] * (vr[c, col] - vw - half * a_wheel[c])
+            damping = c_t[c] * (vr[col, c] - vw - half * a_wheel[c])
             if damping < -spring:  # the tyre never pulls
                 damping = -spring
             ctrl[k, at[j]] = damping
@@ -102,7 +101,7 @@ def pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, 
         else:
             ctrl[k, at[j]] = 0.0
             tyre = 0.0
-        mocap[k, mo[j], 2] = zm[c, col]
+        mocap[k, mo[j], 2] = zm[col, c]
         force[c] = f
         row = scratch[c]
         row[0] = zb
@@ -115,8 +114,7 @@ def pre_step(h, qpos, qvel, ctrl, mocap, per_model, jb, jw, ib, iw, ad, at, mo, 
         row[9] = tyre
 
 
-@njit(parallel=True, cache=True)
-def post_step(qacc, per_model, ib, iw, alive, a_rel, a_wheel, scratch, steps, column, log, log_u, command,
+def _post_step(qacc, per_model, ib, iw, alive, a_rel, a_wheel, scratch, steps, column, log, log_u, command,
               record):
     """Read each live car's accelerations after mj_step; log its sample; count its step."""
     for c in prange(alive.size):
@@ -138,3 +136,11 @@ def post_step(qacc, per_model, ib, iw, alive, a_rel, a_wheel, scratch, steps, co
             log_u[c, steps[c]] = command[c]
         steps[c] += 1
         column[c] += 1
+
+
+# each kernel twice: across threads for large batches, in one thread for small ones (where
+# waking a thread pool every physics step costs more than the work)
+pre_step = njit(parallel=True, cache=True)(_pre_step)
+post_step = njit(parallel=True, cache=True)(_post_step)
+pre_step_serial = njit(cache=True, nogil=True)(_pre_step)  # nogil: one shard per Python thread
+post_step_serial = njit(cache=True, nogil=True)(_post_step)

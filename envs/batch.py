@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
@@ -34,8 +35,9 @@ from .roads import RoadProfile
 from .simulator import RECORD, QuarterCar, RunResult, _positive_real, _real, _step_count
 from .vehicle import GRAVITY, build_spec
 
-__all__ = ["BatchDrive", "CarBatch"]
+__all__ = ["BatchDrive", "CarBatch", "copies"]
 
+_SERIAL_BELOW = 64  # cars: smaller batches run in one thread unless threads are asked for
 _CHUNK = 256  # physics steps of road input computed at a time (memory: N x chunk x 3 floats)
 
 
@@ -84,14 +86,46 @@ class CarBatch:
         self.timestep = h
         self.kind = kind
         self.threads = max(1, int(threads or os.cpu_count() or 1))
-        per = per_model or min(64, math.ceil(self.size / self.threads))
-        if not (isinstance(per, int) and per >= 1):
+        if threads is None and self.size < _SERIAL_BELOW:
+            self.threads = 1  # a small batch runs faster in one thread
+        if per_model is not None and not (isinstance(per_model, int) and per_model >= 1):
             raise ValueError(f"CarBatch: per_model = {per_model!r} must be an integer >= 1")
-        self.per_model = per = min(per, self.size)
-        self.models = _models(cars, per)
-        self._batch = Batch(self.models[0], nsim=len(self.models), nthread=self.threads)
+        # one shard of consecutive cars per thread, each with its own MuJoCo batch: the threads
+        # never wait for each other within a hold (MuJoCo and the kernels release the GIL)
+        count = min(self.threads, self.size)
+        bounds = np.linspace(0, self.size, count + 1).round().astype(int)
+        self.shards = [_Shard(cars, int(a), int(z), per_model) for a, z in zip(bounds[:-1], bounds[1:])]
+        self.per_model = self.shards[0].per_model
+        self.models = [m for s in self.shards for m in s.models]
+        self.k_t = np.array([c.vehicle.tyre.rate for c in cars])
+        self.c_t = np.array([c.vehicle.tyre.damping for c in cars])
+        self.radius = np.array([c.vehicle.tyre.radius for c in cars])
+        self.gap = np.array([c.vehicle.tyre.radius - c.layout.hub_height for c in cars])
+        self.static_forces = np.array([c._static_damper_force for c in cars])
+
+    def shard_of(self, car: int) -> tuple["_Shard", int]:
+        """The shard holding car ``car`` and the car's index in it."""
+        for shard in self.shards:
+            if shard.start <= car < shard.stop:
+                return shard, car - shard.start
+        raise IndexError(car)
+
+    def __len__(self) -> int:
+        return self.size
+
+
+class _Shard:
+    """Cars ``start ... stop - 1`` of a batch: their multi-car models and MuJoCo batch."""
+
+    def __init__(self, cars: list[QuarterCar], start: int, stop: int, per_model: int | None) -> None:
+        self.start, self.stop = start, stop
+        mine = cars[start:stop]
+        per = min(per_model or 64, len(mine))
+        self.per_model = per
+        self.models = _models(mine, per)
+        self.batch = Batch(self.models[0], nsim=len(self.models), nthread=1)
         if any(m is not self.models[0] for m in self.models):
-            self._batch.set_models(self.models)
+            self.batch.set_models(self.models)
         m = self.models[0]
 
         def ids(kind_obj, name, attr=None):
@@ -101,22 +135,30 @@ class CarBatch:
             return out if attr is None else getattr(m, attr)[out]
 
         joint = mujoco.mjtObj.mjOBJ_JOINT
-        self._jb, self._jw = ids(joint, "body_z", "jnt_qposadr"), ids(joint, "wheel_z", "jnt_qposadr")
-        self._ib, self._iw = ids(joint, "body_z", "jnt_dofadr"), ids(joint, "wheel_z", "jnt_dofadr")
-        self._ad = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
-        self._at = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
-        self._mo = ids(mujoco.mjtObj.mjOBJ_BODY, "road", "body_mocapid")
-        b = self._batch
-        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
-        self._mocap, self._qacc = b.bind("mocap_pos"), b.bind("qacc")
-        self.k_t = np.array([c.vehicle.tyre.rate for c in cars])
-        self.c_t = np.array([c.vehicle.tyre.damping for c in cars])
-        self.radius = np.array([c.vehicle.tyre.radius for c in cars])
-        self.gap = np.array([c.vehicle.tyre.radius - c.layout.hub_height for c in cars])
-        self.static_forces = np.array([c._static_damper_force for c in cars])
+        self.jb, self.jw = ids(joint, "body_z", "jnt_qposadr"), ids(joint, "wheel_z", "jnt_qposadr")
+        self.ib, self.iw = ids(joint, "body_z", "jnt_dofadr"), ids(joint, "wheel_z", "jnt_dofadr")
+        self.ad = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
+        self.at = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
+        self.mo = ids(mujoco.mjtObj.mjOBJ_BODY, "road", "body_mocapid")
+        b = self.batch
+        self.qpos, self.qvel, self.ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self.mocap, self.qacc = b.bind("mocap_pos"), b.bind("qacc")
 
-    def __len__(self) -> int:
-        return self.size
+    def where(self, local: np.ndarray | int):
+        """(model, slot) of shard-local car indices."""
+        return np.divmod(local, self.per_model)
+
+
+def copies(car: QuarterCar, n: int) -> list[QuarterCar]:
+    """``n`` cars like ``car`` (shared model and parameters, each damper its own copy): a
+    batch of one car on many roads without rebuilding its damper tables."""
+    out = []
+    for _ in range(n):
+        twin = object.__new__(QuarterCar)
+        twin.__dict__.update(car.__dict__)
+        twin.damper = car.damper.copy() if hasattr(car.damper, "copy") else car.damper
+        out.append(twin)
+    return out
 
 
 def _kind(damper) -> int:
@@ -232,9 +274,11 @@ class BatchDrive:
         self.errors: dict[int, str] = {}
         self._scratch = np.zeros((n, kern.WIDTH))
         self._command = u0.copy()
-        self._zr = np.zeros((n, _CHUNK))
-        self._zm = np.zeros((n, _CHUNK))
-        self._vr = np.zeros((n, _CHUNK))
+        self._pool: ThreadPoolExecutor | None = None
+        # road input, one row per step of the chunk (the kernels read a row across the cars)
+        self._zr = np.zeros((_CHUNK, n))
+        self._zm = np.zeros((_CHUNK, n))
+        self._vr = np.zeros((_CHUNK, n))
         self._column = np.zeros(n, dtype=np.int64)
         self._log = np.zeros((n, self.n_steps, kern.WIDTH) if self.record else (1, 1, kern.WIDTH))
         self._log_u = np.zeros((n, self.n_steps) if self.record else (1, 1))
@@ -261,21 +305,17 @@ class BatchDrive:
                 self._tables[s, :, :, :d._T.shape[2]] = d._T
             self._states = np.zeros((n, dampers[0]._S.size))
             self._lin_p = self._lin_s = np.zeros((1, 4))
-        self._b = batch._batch
-        self._b.reset()
-        # padding cars of the last model rest at equilibrium under their gas force
-        ctrl = self._ctrl_all()
-        for k in range(ctrl.shape[0]):
-            for j in range(batch.per_model):
-                c = min(k * batch.per_model + j, n - 1)
-                ctrl[k, batch._ad[j]] = -batch.static_forces[c]
+        for shard in batch.shards:
+            shard.batch.reset()
+            # padding cars of a shard's last model rest at equilibrium under their gas force
+            for k in range(shard.ctrl.shape[0]):
+                for j in range(shard.per_model):
+                    c = min(shard.start + k * shard.per_model + j, shard.stop - 1)
+                    shard.ctrl[k, shard.ad[j]] = -batch.static_forces[c]
         for c in range(n):
             self._reset_car(c, float(u0[c]))
 
     # ---- set-up ------------------------------------------------------------------------
-
-    def _ctrl_all(self) -> np.ndarray:
-        return self.batch._ctrl
 
     @staticmethod
     def _check_commands(u: np.ndarray) -> None:
@@ -296,7 +336,6 @@ class BatchDrive:
     def _reset_car(self, c: int, command: float) -> None:
         """Car ``c`` at rest in static equilibrium, its damper settled at ``command``."""
         batch = self.batch
-        k, j = divmod(c, batch.per_model)
         damper = batch.cars[c].damper
         if self._kind == kern.KIND_LINEAR:
             self._lin_s[c] = (command, 0.0, 0.0, 0.0)  # LinearDamper.reset at rest
@@ -306,13 +345,15 @@ class BatchDrive:
             local.reset(0.0, 0.0, command)
             self._states[c] = local._S
             self.force[c] = local.force
-        batch._qpos[k, batch._jb[j]] = 0.0
-        batch._qpos[k, batch._jw[j]] = 0.0
-        batch._qvel[k, batch._ib[j]] = 0.0
-        batch._qvel[k, batch._iw[j]] = 0.0
-        batch._ctrl[k, batch._ad[j]] = -self.force[c]
-        batch._ctrl[k, batch._at[j]] = 0.0
-        batch._mocap[k, batch._mo[j]] = 0.0
+        shard, local = batch.shard_of(c)
+        k, j = shard.where(local)
+        shard.qpos[k, shard.jb[j]] = 0.0
+        shard.qpos[k, shard.jw[j]] = 0.0
+        shard.qvel[k, shard.ib[j]] = 0.0
+        shard.qvel[k, shard.iw[j]] = 0.0
+        shard.ctrl[k, shard.ad[j]] = -self.force[c]
+        shard.ctrl[k, shard.at[j]] = 0.0
+        shard.mocap[k, shard.mo[j]] = 0.0
         self.a_rel[c] = 0.0
         self.a_wheel[c] = 0.0
         self.steps[c] = 0
@@ -322,20 +363,31 @@ class BatchDrive:
         self._command[c] = command
         self._fill(c)
 
-    def _fill(self, c: int) -> None:
-        """Road input of car ``c`` for its next chunk of steps (the expressions of Drive)."""
+    def _fill(self, cars) -> None:
+        """Road input of ``cars`` for their next chunk of steps (the expressions of Drive).
+
+        Cars on the same road at the same speed, start and step (a sweep's cases) share one
+        evaluation.
+        """
         h = self.batch.timestep
-        s0 = int(self.steps[c])
-        count = min(_CHUNK, self.n_steps - s0)
-        if count <= 0:
-            return
-        road, x0, speed, level = self.roads[c], self.starts[c], self.speeds[c], self.levels[c]
-        t = h * np.arange(s0, s0 + count)
-        zr = road.height_at(x0 + speed * t) - level
-        self._zr[c, :count] = zr
-        self._vr[c, :count] = (road.height_at(x0 + speed * (t + h)) - level - zr) / h
-        self._zm[c, :count] = road.height_at(x0 + speed * (t + 0.5 * h)) - level if self._rk4 else zr
-        self._column[c] = 0
+        groups: dict = {}
+        for c in np.atleast_1d(cars).tolist():
+            key = (id(self.roads[c]), self.starts[c], self.speeds[c], self.levels[c], int(self.steps[c]))
+            groups.setdefault(key, []).append(c)
+        for members in groups.values():
+            c = members[0]
+            s0 = int(self.steps[c])
+            count = min(_CHUNK, self.n_steps - s0)
+            if count > 0:
+                road, x0, speed, level = self.roads[c], self.starts[c], self.speeds[c], self.levels[c]
+                t = h * np.arange(s0, s0 + count)
+                zr = road.height_at(x0 + speed * t) - level
+                vr = (road.height_at(x0 + speed * (t + h)) - level - zr) / h
+                zm = road.height_at(x0 + speed * (t + 0.5 * h)) - level if self._rk4 else zr
+                self._zr[:count, members] = zr[:, None]
+                self._vr[:count, members] = vr[:, None]
+                self._zm[:count, members] = zm[:, None]
+            self._column[members] = 0
 
     def restart(self, car: int, road: RoadProfile | None = None, speed: float | None = None, *,
                 command: float = 0.0, start: float | None = None) -> None:
@@ -380,52 +432,72 @@ class BatchDrive:
         if int(self.steps[active].max(initial=0)) + steps > self.n_steps:
             raise ValueError(f"{steps} more physics steps go beyond the drive's {self.n_steps}")
         self._command[active] = u[active]
-        b = self.batch
         frozen = np.flatnonzero(~active)
         if frozen.size:
             kept = self._state_of(frozen)
-        for _ in range(steps):
-            refill = np.flatnonzero(active & (self._column >= _CHUNK))
-            for c in refill:
-                self._fill(int(c))
-            kern.pre_step(b.timestep, b._qpos, b._qvel, b._ctrl, b._mocap, b.per_model, b._jb, b._jw, b._ib, b._iw,
-                          b._ad, b._at, b._mo, self._kind, self._states, self._params, self._tables, self._set_of,
-                          self._lin_p, self._lin_s, self._command,
-                          self._zr, self._zm, self._vr, self._column, self.steps, b.k_t, b.c_t, b.radius, b.gap,
-                          self.force, self.a_rel, self.a_wheel, active, self.error_code, self.error_x,
-                          self._scratch)
-            self._b.step()
-            kern.post_step(self._b_qacc(), b.per_model, b._ib, b._iw, active, self.a_rel, self.a_wheel,
-                           self._scratch, self.steps, self._column, self._log, self._log_u, self._command,
-                           self.record)
-            if self.error_code.any():
-                failed = np.flatnonzero(self.error_code)
-                self.alive[failed] = False
-                self._collect_errors()
+        shards = self.batch.shards
+        if len(shards) == 1:
+            self._run_shard(shards[0], active, steps)
+        else:  # one thread per shard; they share no state and never wait for each other
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(max_workers=len(shards))
+            for future in [self._pool.submit(self._run_shard, s, active, steps) for s in shards]:
+                future.result()
         if frozen.size:
             self._set_state(frozen, kept)
+        if self.error_code.any():
+            self.alive[np.flatnonzero(self.error_code)] = False
+            self._collect_errors()
 
-    def _where(self, cars: np.ndarray) -> tuple:
-        b = self.batch
-        k, j = np.divmod(cars, b.per_model)
-        return k, j
+    def _run_shard(self, shard: _Shard, active: np.ndarray, steps: int) -> None:
+        """``steps`` physics steps of the cars of one shard (views of the per-car arrays)."""
+        a, z = shard.start, shard.stop
+        live, column, count = active[a:z], self._column[a:z], self.steps[a:z]
+        n = self.batch.size
+
+        def rows(arr: np.ndarray) -> np.ndarray:  # per-car arrays sliced; the fidelity's unused stand-ins not
+            return arr[a:z] if arr.shape[0] == n else arr
+
+        args_pre = (shard.qpos, shard.qvel, shard.ctrl, shard.mocap, shard.per_model, shard.jb, shard.jw, shard.ib,
+                    shard.iw, shard.ad, shard.at, shard.mo, self._kind, rows(self._states), self._params, self._tables,
+                    self._set_of[a:z], rows(self._lin_p), rows(self._lin_s), self._command[a:z],
+                    self._zr[:, a:z], self._zm[:, a:z], self._vr[:, a:z], column, count, self.batch.k_t[a:z],
+                    self.batch.c_t[a:z], self.batch.radius[a:z], self.batch.gap[a:z], self.force[a:z],
+                    self.a_rel[a:z], self.a_wheel[a:z], live, self.error_code[a:z], self.error_x[a:z],
+                    self._scratch[a:z])
+        log = self._log[a:z] if self.record else self._log
+        log_u = self._log_u[a:z] if self.record else self._log_u
+        args_post = (shard.ib, shard.iw, live, self.a_rel[a:z], self.a_wheel[a:z], self._scratch[a:z], count, column,
+                     log, log_u, self._command[a:z], self.record)
+        h = self.batch.timestep
+        for _ in range(steps):
+            refill = np.flatnonzero(live & (column >= _CHUNK))
+            if refill.size:
+                self._fill(a + refill)
+            kern.pre_step_serial(h, *args_pre)
+            shard.batch.step()
+            kern.post_step_serial(shard.qacc, shard.per_model, *args_post)
+
+    def _groups(self, cars: np.ndarray):
+        """(shard, model, slot, positions in ``cars``) for the cars of each shard."""
+        for shard in self.batch.shards:
+            inside = np.flatnonzero((cars >= shard.start) & (cars < shard.stop))
+            if inside.size:
+                k, j = shard.where(cars[inside] - shard.start)
+                yield shard, k, j, inside
 
     def _state_of(self, cars: np.ndarray) -> np.ndarray:
         """Positions and velocities of ``cars`` (the whole MuJoCo state of a quarter car)."""
-        b = self.batch
-        k, j = self._where(cars)
-        return np.stack([b._qpos[k, b._jb[j]], b._qpos[k, b._jw[j]], b._qvel[k, b._ib[j]], b._qvel[k, b._iw[j]]])
+        out = np.zeros((4, cars.size))
+        for shard, k, j, inside in self._groups(cars):
+            out[:, inside] = (shard.qpos[k, shard.jb[j]], shard.qpos[k, shard.jw[j]], shard.qvel[k, shard.ib[j]],
+                              shard.qvel[k, shard.iw[j]])
+        return out
 
     def _set_state(self, cars: np.ndarray, state: np.ndarray) -> None:
-        b = self.batch
-        k, j = self._where(cars)
-        b._qpos[k, b._jb[j]] = state[0]
-        b._qpos[k, b._jw[j]] = state[1]
-        b._qvel[k, b._ib[j]] = state[2]
-        b._qvel[k, b._iw[j]] = state[3]
-
-    def _b_qacc(self) -> np.ndarray:
-        return self.batch._qacc
+        for shard, k, j, inside in self._groups(cars):
+            shard.qpos[k, shard.jb[j]], shard.qpos[k, shard.jw[j]] = state[0, inside], state[1, inside]
+            shard.qvel[k, shard.ib[j]], shard.qvel[k, shard.iw[j]] = state[2, inside], state[3, inside]
 
     def _collect_errors(self) -> None:
         h = self.batch.timestep

@@ -23,10 +23,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numba import njit, prange
 
-from .batch import BatchDrive, CarBatch
+from .batch import BatchDrive, CarBatch, copies
 from .metrics import ride_summary
 from .semi_active import SENSORS, QuarterCarSemiActiveEnv, _reward_terms
-from .simulator import QuarterCar
 
 __all__ = ["QuarterCarSemiActiveVectorEnv"]
 
@@ -76,14 +75,7 @@ class QuarterCarSemiActiveVectorEnv(VectorEnv):
         self.action_space = batch_space(template.action_space, self.num_envs)
         self.observation_names = template.observation_names
         self.render_mode = None
-        proto = template.car
-        cars = []
-        for _ in range(self.num_envs):
-            car = object.__new__(QuarterCar)  # the template's car with a damper of its own
-            car.__dict__.update(proto.__dict__)
-            car.damper = proto.damper.copy()
-            cars.append(car)
-        self.batch = CarBatch(cars, threads=threads)
+        self.batch = CarBatch(copies(template.car, self.num_envs), threads=threads)
         self._k = template.steps_per_action
         # gymnasium.make_vec passes the registered limit: it acts as a TimeLimit would
         if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(

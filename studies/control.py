@@ -1,8 +1,9 @@
 """Controller comparison: the classic semi-active laws against the passive valve settings.
 
 Every controller drives the same seeded ISO 8608 roads (classes x speeds) and a bump through
-the semi-active gym environment (:class:`envs.semi_active.QuarterCarSemiActiveEnv`), so a
-learned policy is judged by exactly the same code (:func:`run_episode`). Reported per case:
+the semi-active gym environment, all controllers of a case as the cars of one native vector
+env (:class:`envs.vector.QuarterCarSemiActiveVectorEnv`, bit for bit the single env), so a
+learned policy is judged by exactly the same code (:func:`run_episodes`). Reported per case:
 a_w, VDV, DLC, peak stroke, damper energy, and each figure's change against the best passive
 setting of that case; the transmissibility of each controller (road to body, wheel and tyre
 load, estimated from a long random-road run, H1 = P_xy / P_xx, which for a nonlinear
@@ -25,12 +26,14 @@ from envs import ISO8608_CLASSES, EVENTS, default_event, event_road
 from envs.controllers import SHADD, Controller, Passive, classic_controllers
 from envs.metrics import event_metrics, ride_summary
 from envs.semi_active import QuarterCarSemiActiveEnv
+from envs.vector import QuarterCarSemiActiveVectorEnv
 from envs.simulator import RunResult
 from envs.vehicle import VehicleParameters, vehicle_preset
 
 from ._output import CsvAppender, StudyWriter
 
-__all__ = ["ControlCase", "ControlResult", "default_cases", "run_control", "run_episode", "theory_checks"]
+__all__ = ["ControlCase", "ControlResult", "default_cases", "make_env", "make_vector_env", "run_control",
+           "run_episode", "run_episodes", "theory_checks"]
 
 _SKIP = 2.0  # s left out of the random-road figures: the car leaving its static state
 _LEAD = 5.0  # m of flat road before the bump
@@ -101,6 +104,40 @@ def make_env(case: ControlCase, vehicle: VehicleParameters | None = None,
     return QuarterCarSemiActiveEnv(vehicle=vehicle, damper=fidelity, damper_params=damper_params,
                                    road_classes=case.road_class or "C", speed_range=case.speed, road=road,
                                    episode_duration=case.duration, control_rate=control_rate, observe=observe)
+
+
+def make_vector_env(case: ControlCase, count: int, vehicle: VehicleParameters | None = None,
+                    damper_params: DamperParameters | None = None, *, fidelity: str = "dynamic",
+                    control_rate: float = 100.0, observe: Sequence[str] = OBSERVE) -> QuarterCarSemiActiveVectorEnv:
+    """``count`` cars of one case in the native vector env (each on the case's road)."""
+    single = make_env(case, vehicle, damper_params, fidelity=fidelity, control_rate=control_rate, observe=observe)
+    return QuarterCarSemiActiveVectorEnv(
+        count, vehicle=vehicle, damper=fidelity, damper_params=damper_params, road_classes=single.road_classes,
+        speed_range=case.speed, road=single.fixed_road, episode_duration=case.duration, control_rate=control_rate,
+        observe=observe)
+
+
+def run_episodes(venv: QuarterCarSemiActiveVectorEnv, acts: Sequence[Callable[[np.ndarray], np.ndarray]],
+                 seed: int) -> list[RunResult]:
+    """One episode per car, car ``i`` driven by policy ``acts[i]``, every car on the road of
+    ``seed``; their physics-rate histories. The same physics as :func:`run_episode` per car
+    (the vector env equals the single env bit for bit), in one batch.
+
+    Raises ``ValueError`` if a car leaves its model.
+    """
+    if len(acts) != venv.num_envs:
+        raise ValueError(f"{len(acts)} policies for {venv.num_envs} cars")
+    obs, _ = venv.reset(seed=[seed] * venv.num_envs)
+    actions = np.zeros((venv.num_envs, 1), dtype=np.float32)
+    while True:
+        for i, act in enumerate(acts):
+            actions[i] = act(obs[i])
+        obs, _, terminated, truncated, info = venv.step(actions)
+        if terminated.any():
+            i = int(np.flatnonzero(terminated)[0])
+            raise ValueError(f"the car left its model: {info['left_model'][i]}")
+        if truncated.all():
+            return [venv.history(i) for i in range(venv.num_envs)]
 
 
 def run_episode(env: QuarterCarSemiActiveEnv, act: Callable[[np.ndarray], np.ndarray], seed: int) -> RunResult:
@@ -343,12 +380,11 @@ def run_control(
         laws = [c for c in classic_controllers(vehicle, force_map) if not isinstance(c, Passive)]
         if tune_crossover:
             tuning = ControlCase("tuning", 20.0, 20.0, seed + 1000, "C")
-            env = make_env(tuning, vehicle, params, fidelity=fidelity, control_rate=control_rate)
-            scores = {}
-            for f in (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0):
-                law = SHADD(force_map, 2.0 * math.pi * f)
-                scores[f] = ride_summary(run_episode(env, law.policy(env.observation_names), tuning.seed), vehicle,
-                                         skip=_SKIP)["a_w_m_s2"]
+            grid = (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)
+            venv = make_vector_env(tuning, len(grid), vehicle, params, fidelity=fidelity, control_rate=control_rate)
+            runs = run_episodes(venv, [SHADD(force_map, 2.0 * math.pi * f).policy(venv.observation_names)
+                                       for f in grid], tuning.seed)
+            scores = {f: ride_summary(run, vehicle, skip=_SKIP)["a_w_m_s2"] for f, run in zip(grid, runs)}
             crossover_hz = min(scores, key=scores.get)
             tuned = True
             laws = [SHADD(force_map, 2.0 * math.pi * crossover_hz) if isinstance(c, SHADD) else c for c in laws]
@@ -356,26 +392,30 @@ def run_control(
         controllers = [Passive(u, names.get(u)) for u in PASSIVE_SWEEP] + laws
     if not controllers:
         raise ValueError("give at least one controller")
-    rows = []
-    for case in cases:
-        env = make_env(case, vehicle, params, fidelity=fidelity, control_rate=control_rate)
+    def drive(case: ControlCase) -> tuple[list[RunResult], VehicleParameters]:
+        """Every controller on the case's road, one car each, in one batch."""
+        venv = make_vector_env(case, len(controllers), vehicle, params, fidelity=fidelity, control_rate=control_rate)
         for controller in controllers:
             controller.reset()
-            run = run_episode(env, controller.policy(env.observation_names), case.seed)
+        runs = run_episodes(venv, [c.policy(venv.observation_names) for c in controllers], case.seed)
+        return runs, venv.template.vehicle
+
+    rows = []
+    for case in cases:
+        runs, case_vehicle = drive(case)
+        for controller, run in zip(controllers, runs):
             row = {"case": case.name, "controller": controller.name, "road_class": case.road_class or "",
                    "speed_km_h": round(3.6 * case.speed, 6), "event": case.event or "",
-                   **case_figures(run, case, env.vehicle)}
+                   **case_figures(run, case, case_vehicle)}
             rows.append(row)
             if on_row is not None:
                 on_row(row)
     trans = {}
     if transmissibility_duration > 0.0:
         case = ControlCase("transmissibility", 20.0, float(transmissibility_duration), seed, "C")
-        env = make_env(case, vehicle, params, fidelity=fidelity, control_rate=control_rate)
-        for controller in controllers:
-            controller.reset()
-            run = run_episode(env, controller.policy(env.observation_names), case.seed)
-            trans[controller.name] = transmissibility(run, env.vehicle, controller.name)
+        runs, case_vehicle = drive(case)
+        for controller, run in zip(controllers, runs):
+            trans[controller.name] = transmissibility(run, case_vehicle, controller.name)
             if on_transmissibility is not None:
                 on_transmissibility(trans[controller.name])
     settings = {"vehicle": vehicle.name, "damper": params.name, "fidelity": fidelity, "control_rate_Hz": control_rate,

@@ -12,6 +12,7 @@ from scipy.signal import welch
 
 from damper import DamperParameters
 from envs import ISO8608_CLASSES, envelope, iso8608_road
+from envs.batch import BatchDrive, CarBatch, copies
 from envs.metrics import international_roughness_index, ride_summary
 from envs.vehicle import VehicleParameters
 
@@ -80,9 +81,12 @@ def run_road(
     for i, cls in enumerate(classes):
         road = iso8608_road(str(cls).upper(), max(speeds) / 3.6 * duration + 10.0, seed=seed + i)
         felt = envelope(road, contact_length) if contact_length > 0.0 else road
-        for speed_kmh in speeds:
+        # every speed of a class in one batch (a car in a batch drives exactly as alone)
+        drive = BatchDrive(CarBatch(copies(car, len(speeds))), felt, [s / 3.6 for s in speeds], duration)
+        drive.hold(0.0, drive.n_steps)
+        for k, speed_kmh in enumerate(speeds):
             speed = speed_kmh / 3.6
-            run = car.run(felt, speed, duration)
+            run = drive.result(k)
             keep = run.time >= _SKIP
             f, pa = welch(run.body_acceleration[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
             _, pf = welch(run.tyre_force[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
