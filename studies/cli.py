@@ -693,6 +693,49 @@ def _run_control(args) -> int:
     return 0
 
 
+def _bench_parser(sub) -> None:
+    p = sub.add_parser(
+        "bench", help="speed: single car per fidelity, batches of 1-10000 cars, vector env, solve_ivp peer",
+        description="Measures in one run: single-car physics steps per second for each damper fidelity; batch "
+                    "car-steps per second for N cars with the dynamic hydraulic damper and with the linear law "
+                    "written into the loop (the bare-MuJoCo reference); the native vector env's steps per second; "
+                    "and scipy's solve_ivp on the same quarter car and damper (the peer a user would write), with "
+                    "its agreement. Writes bench.json into --out.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--sizes", type=_float_list("cars"), default=[1, 100, 1000, 10000], metavar="N",
+                   help="batch sizes, comma separated")
+    p.add_argument("--rounds", type=int, default=2, help="repeats; the best is kept (a noisy machine)")
+    p.add_argument("--quick", action="store_true", help="short measurements (a smoke run, noisier figures)")
+    p.add_argument("--out", type=Path, default=Path("results/bench"), metavar="DIR", help="output folder")
+    p.set_defaults(run=_run_bench)
+
+
+def _run_bench(args) -> int:
+    import dataclasses
+
+    from studies._output import write_json
+    from studies.bench import run_bench
+
+    sizes = [int(s) for s in args.sizes]
+    if any(s != n for s, n in zip(sizes, args.sizes)):
+        raise ValueError(f"--sizes {args.sizes}: car counts must be whole numbers")
+    if args.rounds < 1:
+        raise ValueError(f"--rounds {args.rounds}: must be >= 1")
+    _check_out(args.out)
+    quick = {"single_seconds": 0.5, "batch_car_steps": 2e4, "env_sizes": (2,), "peer_seconds": 0.05} if args.quick \
+        else {}
+    result = run_bench(rounds=args.rounds, sizes=sizes, **quick)
+    write_json(args.out / "bench.json", {k: {str(kk): vv for kk, vv in v.items()}
+                                         for k, v in dataclasses.asdict(result).items()})
+    n = max(result.batch)
+    print(f"\nbatch of {n}: dynamic {result.batch[n]:,.0f} car-steps/s = {result.batch[n] / result.batch_linear[n]:.2f} "
+          f"of the linear-law batch; {result.batch[n] / result.single['dynamic']:.1f}x the single car; "
+          f"{result.batch[n] / result.solve_ivp['car_steps_per_s']:,.0f}x the solve_ivp peer")
+    print(f"wrote {args.out / 'bench.json'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``qcar`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(
@@ -708,6 +751,7 @@ def build_parser() -> argparse.ArgumentParser:
     _sweep_parser(sub)
     _uncertainty_parser(sub)
     _control_parser(sub)
+    _bench_parser(sub)
     _dyno_parser(sub)
     return parser
 

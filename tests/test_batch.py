@@ -119,3 +119,30 @@ def test_cars_left_out_of_a_hold_keep_their_state_exactly():
     run = QuarterCar(damper=DynamicDamper()).run(road, 15.0, 1.0, command=0.4, record_pressures=False)
     for c in range(3):
         assert np.array_equal(drive.result(c).stroke, run.stroke[:drive.steps[c]]), c
+
+
+def test_the_simulator_agrees_with_a_solve_ivp_model_of_the_same_car():
+    """An independent integration: the same element laws and car forces as one ODE solved by
+    scipy's BDF at rtol 1e-6 (studies/bench.py). The simulator's 1 ms coupling is second
+    order; over 0.5 s of class C at 72 km/h the body acceleration RMS agrees within 1 % and
+    the sample-by-sample difference is within 6 % of the RMS (measured 0.3 % and 2.6 % over 1 s)."""
+    from studies.bench import solve_ivp_quarter_car
+
+    car = QuarterCar(damper=DynamicDamper())
+    road = iso8608_road("C", 40.0, seed=2)
+    t, acc, _ = solve_ivp_quarter_car(car, road, 20.0, 0.5)
+    ours = car.run(road, 20.0, 0.5, record_pressures=False).body_acceleration[:t.size]
+    rms = np.sqrt(np.mean(ours**2))
+    assert np.sqrt(np.mean(acc**2)) == pytest.approx(rms, rel=0.01)
+    assert np.sqrt(np.mean((acc - ours) ** 2)) < 0.06 * rms
+
+
+def test_qcar_bench_quick(tmp_path, capsys):
+    import json
+
+    from studies.cli import main
+
+    assert main(["bench", "--quick", "--rounds", "1", "--sizes", "1,3", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "bench.json").read_text())
+    assert set(data["batch"]) == {"1", "3"} and data["solve_ivp"]["car_steps_per_s"] > 0
+    assert "of the linear-law batch" in capsys.readouterr().out

@@ -1,0 +1,210 @@
+"""``qcar bench``: how fast the quarter car runs, every way it can run, in one sitting.
+
+Prints (and returns) in one run, so the ratios are measured on the same machine state:
+
+* single-car physics steps per second for each damper fidelity (:meth:`QuarterCar.run`);
+* batch car-steps per second for N = 1, 100, 1000, 10000 cars with the dynamic hydraulic
+  damper (:mod:`envs.batch`), and the same batch with the linear law written into the
+  compiled loop instead (the bare-MuJoCo reference);
+* the native vector env's steps per second (and the car-steps they run);
+* the peer a user would otherwise write: :func:`scipy.integrate.solve_ivp` on the same
+  quarter car with the same damper (its chamber contents and valve lag as ODE states,
+  the same element laws), converted to 1 ms car-steps per second, and how closely it
+  agrees with the simulator.
+
+Every figure is the best of ``rounds`` (the machine is shared and noisy).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from damper import DynamicDamper, LinearDamper, QuasiStaticDamper
+from damper import _kernels as k
+from envs import QuarterCar, iso8608_road
+from envs.batch import BatchDrive, CarBatch, copies
+from envs.vehicle import GRAVITY, SUSPENSION_LENGTH
+
+__all__ = ["BenchResult", "run_bench", "solve_ivp_quarter_car"]
+
+SPEED = 20.0  # m/s, class C road
+
+
+@dataclass
+class BenchResult:
+    single: dict  # fidelity -> physics steps/s
+    batch: dict  # N -> car-steps/s, dynamic damper
+    batch_linear: dict  # N -> car-steps/s, linear law
+    vector_env: dict  # num_envs -> env steps/s
+    solve_ivp: dict  # rate and agreement of the scipy peer
+
+    def rows(self) -> list[tuple[str, float, str]]:
+        out = [(f"single car, {name}", rate, "steps/s") for name, rate in self.single.items()]
+        out += [(f"batch N={n}, dynamic damper", rate, "car-steps/s") for n, rate in self.batch.items()]
+        out += [(f"batch N={n}, linear law", rate, "car-steps/s") for n, rate in self.batch_linear.items()]
+        out += [(f"vector env, {n} cars", rate, "env steps/s") for n, rate in self.vector_env.items()]
+        out += [("solve_ivp peer (BDF), dynamic damper", self.solve_ivp["car_steps_per_s"], "car-steps/s")]
+        return out
+
+
+def _best(rounds: int, measure) -> float:
+    return max(measure() for _ in range(rounds))
+
+
+def _single_rate(car: QuarterCar, road, seconds: float) -> float:
+    start = time.perf_counter()
+    run = car.run(road, SPEED, seconds, record_pressures=False)
+    return run.time.size / (time.perf_counter() - start)
+
+
+def _batch_rate(cars: list[QuarterCar], road, steps: int) -> float:
+    drive = BatchDrive(CarBatch(cars), road, SPEED, (steps + 20) * 1e-3, commands=0.3, record=False)
+    drive.hold(0.3, 10)  # compiled, warmed
+    start = time.perf_counter()
+    drive.hold(0.3, steps)
+    return len(cars) * steps / (time.perf_counter() - start)
+
+
+def _vector_rate(num_envs: int, env_steps: int) -> float:
+    from envs.vector import QuarterCarSemiActiveVectorEnv
+
+    venv = QuarterCarSemiActiveVectorEnv(num_envs, road_classes="C", speed_range=SPEED,
+                                         episode_duration=(env_steps + 5) / 100.0)
+    venv.reset(seed=0)
+    actions = np.full((num_envs, 1), 0.5, np.float32)
+    venv.step(actions)
+    start = time.perf_counter()
+    for _ in range(env_steps):
+        venv.step(actions)
+    return env_steps / (time.perf_counter() - start)
+
+
+# ---- the scipy peer ------------------------------------------------------------------
+
+
+def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, *, rtol: float = 1e-6,
+                          method: str = "BDF") -> tuple[np.ndarray, np.ndarray, float]:
+    """The quarter car as one ODE for :func:`scipy.integrate.solve_ivp` (a user's own model).
+
+    States: body and wheel position and velocity (from static equilibrium), the oil contents
+    of the rebound and compression chambers and the lagged valve opening (command 0). The
+    damper's flows come from the same element laws as the simulator's damper
+    (``damper._kernels``: chamber equation of state, gas spring, valve network, rod force);
+    the car's forces are those of ``models/quarter_car.xml`` (spring, two-stage bump stops,
+    a tyre that only pushes with its damping, gravity).
+
+    Returns
+    -------
+    (ndarray, ndarray, float)
+        Times [s] at 1 ms, body acceleration there [m/s^2], wall time of the solve [s].
+    """
+    from scipy.integrate import solve_ivp
+
+    damper = car.damper
+    if not isinstance(damper, DynamicDamper):
+        raise ValueError("solve_ivp_quarter_car: needs the dynamic hydraulic damper (its chamber states)")
+    v = car.vehicle
+    local = damper.copy()
+    local.reset(0.0, 0.0, 0.0)
+    S, P, T = local._S, local._P, local._T
+    nu0 = (float(S[k.S_NUR]), float(S[k.S_NUC]))
+    m_s, m_u = v.masses.sprung, v.masses.unsprung
+    k_s, k_t, c_t, radius = v.suspension.spring_rate, v.tyre.rate, v.tyre.damping, v.tyre.radius
+    free = car.layout.suspension_free_length
+    gap = radius - car.layout.hub_height
+    stops = v.bump_stops
+    c_travel, r_travel = v.suspension.compression_travel, v.suspension.rebound_travel
+    x0, level = float(road.distance[0]), float(road.height_at(road.distance[0]))
+    xs, zs = road.distance, road.height
+    slope = np.diff(zs) / np.diff(xs)
+
+    def road_at(t: float) -> tuple[float, float]:
+        x = x0 + speed * t
+        i = min(max(int(np.searchsorted(xs, x)) - 1, 0), slope.size - 1)
+        return float(np.interp(x, xs, zs)) - level, float(slope[i]) * speed
+
+    def rhs(t, y):
+        zb, zw, vb, vw, nur, nuc, opening = y
+        x, rel = zb - zw, vb - vw
+        pr, _, _ = k.oil_pressure(nur, P[k.P_VR0] - P[k.P_AR] * x, P)
+        pc, _, _ = k.oil_pressure(nuc, P[k.P_VC0] + P[k.P_AP] * x, P)
+        pe, _, _ = k.gas_pressure(P[k.P_NUTOT] - nur - nuc, P)
+        qrc, _, qce, _, _, _ = k.network_flows(pr, pc, pe, min(max(opening, 0.0), 1.0), P, T, S)
+        force, _ = k.rod_force(pr, pc, rel, P)
+        length = SUSPENSION_LENGTH + x
+        spring = k_s * (length - free)  # tension pulls body and wheel together
+        stop = 0.0
+        for depth, sign in ((SUSPENSION_LENGTH - c_travel - length, -1.0), (length - SUSPENSION_LENGTH - r_travel, 1.0)):
+            if depth > 0.0:
+                stop += sign * stops.rate * depth
+            if depth > stops.progressive_after:
+                stop += sign * stops.progressive_rate * (depth - stops.progressive_after)
+        zr, vr = road_at(t)
+        compression = gap + zr - zw
+        tyre = 0.0
+        if compression > 0.0:
+            tyre = max(k_t * compression + c_t * (vr - vw), 0.0)
+        pull = spring + stop + force  # all act along the suspension, tension positive
+        ab = (-pull - m_s * GRAVITY) / m_s
+        aw = (pull + tyre - m_u * GRAVITY) / m_u
+        return [vb, vw, ab, aw, -qrc, qrc - qce, -opening / P[k.P_SA_TAU]]
+
+    # static equilibrium of this model (the simulator's bodies start there)
+    t_eval = 1e-3 * np.arange(int(round(duration / 1e-3)))
+    start = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, t_eval[-1]), [0.0, 0.0, 0.0, 0.0, *nu0, 0.0], method=method, t_eval=t_eval,
+                    rtol=rtol, atol=[1e-9, 1e-9, 1e-7, 1e-7, 1e-13, 1e-13, 1e-9], max_step=1e-3)
+    wall = time.perf_counter() - start
+    if not sol.success:
+        raise RuntimeError(f"solve_ivp failed: {sol.message}")
+    acc = np.array([rhs(t, y)[2] for t, y in zip(sol.t, sol.y.T)])
+    return sol.t, acc, wall
+
+
+def run_bench(*, rounds: int = 2, sizes=(1, 100, 1000, 10000), single_seconds: float = 10.0,
+              batch_car_steps: float = 2e6, env_sizes=(1, 100), peer_seconds: float = 1.0,
+              say=print) -> BenchResult:
+    """Measure everything (see the module docstring); ``say`` prints each line as it comes."""
+    road = iso8608_road("C", SPEED * max(single_seconds, 5.0) + 50.0, seed=1)
+    single = {}
+    for name, damper in (("dynamic", DynamicDamper()), ("quasi-static", QuasiStaticDamper()),
+                         ("linear", LinearDamper(1500.0, 600.0))):
+        car = QuarterCar(damper=damper)
+        car.run(road, SPEED, 0.05, record_pressures=False)  # compile
+        single[name] = _best(rounds, lambda: _single_rate(car, road, single_seconds))
+        say(f"single car, {name:13} {single[name]:12,.0f} steps/s")
+    dynamic_car = QuarterCar(damper=DynamicDamper())
+    linear_car = QuarterCar(damper=LinearDamper(1500.0, 600.0))
+    batch, batch_linear = {}, {}
+    for n in sizes:
+        steps = int(min(4000, max(20, batch_car_steps // n)))
+        batch[n] = _best(rounds, lambda: _batch_rate(copies(dynamic_car, n), road, steps))
+        batch_linear[n] = _best(rounds, lambda: _batch_rate(copies(linear_car, n), road, steps))
+        say(f"batch N={n:<6} dynamic {batch[n]:12,.0f} car-steps/s   linear law {batch_linear[n]:12,.0f} "
+            f"car-steps/s   ratio {batch[n] / batch_linear[n]:.2f}")
+    vector = {}
+    for n in env_sizes:
+        env_steps = int(max(20, min(500, 20000 // n)))
+        vector[n] = _best(rounds, lambda: _vector_rate(n, env_steps))
+        say(f"vector env, {n:<5} cars {vector[n]:10,.1f} env steps/s = {vector[n] * n:12,.0f} car env-steps/s "
+            f"({vector[n] * n * 10:,.0f} car-steps/s)")
+    peer_road = iso8608_road("C", SPEED * peer_seconds + 20.0, seed=2)
+    t, acc, wall = solve_ivp_quarter_car(dynamic_car, peer_road, SPEED, peer_seconds)
+    ours = dynamic_car.run(peer_road, SPEED, peer_seconds, record_pressures=False)
+    n = min(t.size, ours.time.size)
+    rms = float(np.sqrt(np.mean(ours.body_acceleration[:n] ** 2)))
+    peer = {"car_steps_per_s": n / wall, "wall_s": wall, "simulated_s": peer_seconds,
+            "rms_body_acceleration_ours": rms,
+            "rms_body_acceleration_peer": float(np.sqrt(np.mean(acc[:n] ** 2))),
+            "rms_difference": float(np.sqrt(np.mean((acc[:n] - ours.body_acceleration[:n]) ** 2)))}
+    say(f"solve_ivp (BDF) peer       {peer['car_steps_per_s']:12,.0f} car-steps/s "
+        f"({peer_seconds:g} s simulated in {wall:.1f} s); body acceleration RMS {peer['rms_body_acceleration_peer']:.4f}"
+        f" vs ours {rms:.4f} m/s^2, difference RMS {peer['rms_difference']:.4f}")
+    return BenchResult(single=single, batch=batch, batch_linear=batch_linear, vector_env=vector, solve_ivp=peer)
+
+
+assert math.isfinite(SPEED)
