@@ -1,15 +1,16 @@
-"""Many quarter cars stepped together: MuJoCo's batch over multi-car models, dampers vectorised.
+"""Many quarter cars stepped together: multi-car MuJoCo models, one compiled loop per shard.
 
 Layout
 ------
-``N`` cars are packed ``per_model`` to a MuJoCo model (each car attached at the origin with a
+``N`` cars are packed up to 64 to a MuJoCo model (each car attached at the origin with a
 prefix, so its bodies, tendons and actuators are those of :func:`envs.vehicle.build_spec`
-for its own vehicle and damper), and the ``ceil(N / per_model)`` models are stepped by
-:class:`mujoco.batch.Batch` on a thread pool. Both slide joints of a car have diagonal mass
-entries and every force element belongs to one car, so a car computes exactly what it
-computes alone. The per-step work of the simulator's loop (damper at mid-step, tyre damping,
-road, logging) runs for all cars in two compiled kernels (:mod:`envs._batch_kernels`), in
-parallel, with the same floating-point operations in the same order.
+for its own vehicle and damper). The cars are split into one shard per thread; a shard's
+whole hold runs in one compiled loop (:func:`envs._batch_kernels.run_steps`): for every car
+the per-step work of the simulator's loop (damper at mid-step, tyre damping, road), then
+MuJoCo's C ``mj_step`` on each of the shard's models, then the accelerations and the log.
+Both slide joints of a car have diagonal mass entries and every force element belongs to one
+car, so a car computes exactly what it computes alone; the loop repeats the simulator's
+floating-point operations in the same order.
 
 Result: a car in a batch follows its single-car trajectory (:class:`envs.simulator.Drive`)
 bit for bit, whatever the batch size, the packing or the thread count
@@ -25,7 +26,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
-from mujoco.batch import Batch
+from numba.typed import List
 
 from damper import LinearDamper
 from damper.models import QuasiStaticDamper, _Hydraulic
@@ -115,7 +116,7 @@ class CarBatch:
 
 
 class _Shard:
-    """Cars ``start ... stop - 1`` of a batch: their multi-car models and MuJoCo batch."""
+    """Cars ``start ... stop - 1`` of a batch: their multi-car models, one MjData each."""
 
     def __init__(self, cars: list[QuarterCar], start: int, stop: int, per_model: int | None) -> None:
         self.start, self.stop = start, stop
@@ -123,9 +124,7 @@ class _Shard:
         per = min(per_model or 64, len(mine))
         self.per_model = per
         self.models = _models(mine, per)
-        self.batch = Batch(self.models[0], nsim=len(self.models), nthread=1)
-        if any(m is not self.models[0] for m in self.models):
-            self.batch.set_models(self.models)
+        self.datas = [mujoco.MjData(m) for m in self.models]
         m = self.models[0]
 
         def ids(kind_obj, name, attr=None):
@@ -140,13 +139,27 @@ class _Shard:
         self.ad = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
         self.at = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
         self.mo = ids(mujoco.mjtObj.mjOBJ_BODY, "road", "body_mocapid")
-        b = self.batch
-        self.qpos, self.qvel, self.ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
-        self.mocap, self.qacc = b.bind("mocap_pos"), b.bind("qacc")
+        # what the compiled loop reads: the models' and datas' addresses (for mj_step) and,
+        # per model, views of its data arrays (the MjData objects stay alive with the shard)
+        self.model_ptr = np.array([mm._address for mm in self.models], dtype=np.int64)
+        self.data_ptr = np.array([d._address for d in self.datas], dtype=np.int64)
+        self.qpos, self.qvel, self.qacc = _views(self.datas, "qpos"), _views(self.datas, "qvel"), _views(self.datas, "qacc")
+        self.ctrl, self.mocap = _views(self.datas, "ctrl"), _views(self.datas, "mocap_pos")
 
-    def where(self, local: np.ndarray | int):
-        """(model, slot) of shard-local car indices."""
-        return np.divmod(local, self.per_model)
+    def reset(self) -> None:
+        for m, d in zip(self.models, self.datas):
+            mujoco.mj_resetData(m, d)
+
+    def where(self, local: int) -> tuple[int, int]:
+        """(model, slot) of a shard-local car index."""
+        return divmod(int(local), self.per_model)
+
+
+def _views(datas: list, field: str) -> List:
+    out = List()
+    for d in datas:
+        out.append(getattr(d, field))
+    return out
 
 
 def copies(car: QuarterCar, n: int) -> list[QuarterCar]:
@@ -306,12 +319,12 @@ class BatchDrive:
             self._states = np.zeros((n, dampers[0]._S.size))
             self._lin_p = self._lin_s = np.zeros((1, 4))
         for shard in batch.shards:
-            shard.batch.reset()
+            shard.reset()
             # padding cars of a shard's last model rest at equilibrium under their gas force
-            for k in range(shard.ctrl.shape[0]):
+            for k in range(len(shard.models)):
                 for j in range(shard.per_model):
                     c = min(shard.start + k * shard.per_model + j, shard.stop - 1)
-                    shard.ctrl[k, shard.ad[j]] = -batch.static_forces[c]
+                    shard.ctrl[k][shard.ad[j]] = -batch.static_forces[c]
         for c in range(n):
             self._reset_car(c, float(u0[c]))
 
@@ -347,13 +360,13 @@ class BatchDrive:
             self.force[c] = local.force
         shard, local = batch.shard_of(c)
         k, j = shard.where(local)
-        shard.qpos[k, shard.jb[j]] = 0.0
-        shard.qpos[k, shard.jw[j]] = 0.0
-        shard.qvel[k, shard.ib[j]] = 0.0
-        shard.qvel[k, shard.iw[j]] = 0.0
-        shard.ctrl[k, shard.ad[j]] = -self.force[c]
-        shard.ctrl[k, shard.at[j]] = 0.0
-        shard.mocap[k, shard.mo[j]] = 0.0
+        shard.qpos[k][shard.jb[j]] = 0.0
+        shard.qpos[k][shard.jw[j]] = 0.0
+        shard.qvel[k][shard.ib[j]] = 0.0
+        shard.qvel[k][shard.iw[j]] = 0.0
+        shard.ctrl[k][shard.ad[j]] = -self.force[c]
+        shard.ctrl[k][shard.at[j]] = 0.0
+        shard.mocap[k][shard.mo[j]] = 0.0
         self.a_rel[c] = 0.0
         self.a_wheel[c] = 0.0
         self.steps[c] = 0
@@ -450,54 +463,46 @@ class BatchDrive:
             self._collect_errors()
 
     def _run_shard(self, shard: _Shard, active: np.ndarray, steps: int) -> None:
-        """``steps`` physics steps of the cars of one shard (views of the per-car arrays)."""
+        """``steps`` physics steps of the cars of one shard: the compiled loop, refilling the
+        road input between its calls (views of the per-car arrays)."""
         a, z = shard.start, shard.stop
-        live, column, count = active[a:z], self._column[a:z], self.steps[a:z]
         n = self.batch.size
+        live, column, count = active[a:z], self._column[a:z], self.steps[a:z]
 
         def rows(arr: np.ndarray) -> np.ndarray:  # per-car arrays sliced; the fidelity's unused stand-ins not
             return arr[a:z] if arr.shape[0] == n else arr
 
-        args_pre = (shard.qpos, shard.qvel, shard.ctrl, shard.mocap, shard.per_model, shard.jb, shard.jw, shard.ib,
-                    shard.iw, shard.ad, shard.at, shard.mo, self._kind, rows(self._states), self._params, self._tables,
-                    self._set_of[a:z], rows(self._lin_p), rows(self._lin_s), self._command[a:z],
-                    self._zr[:, a:z], self._zm[:, a:z], self._vr[:, a:z], column, count, self.batch.k_t[a:z],
-                    self.batch.c_t[a:z], self.batch.radius[a:z], self.batch.gap[a:z], self.force[a:z],
-                    self.a_rel[a:z], self.a_wheel[a:z], live, self.error_code[a:z], self.error_x[a:z],
-                    self._scratch[a:z])
-        log = self._log[a:z] if self.record else self._log
-        log_u = self._log_u[a:z] if self.record else self._log_u
-        args_post = (shard.ib, shard.iw, live, self.a_rel[a:z], self.a_wheel[a:z], self._scratch[a:z], count, column,
-                     log, log_u, self._command[a:z], self.record)
-        h = self.batch.timestep
-        for _ in range(steps):
+        b = self.batch
+        args = (shard.model_ptr, shard.data_ptr, shard.qpos, shard.qvel, shard.qacc, shard.ctrl, shard.mocap,
+                shard.per_model, shard.jb, shard.jw, shard.ib, shard.iw, shard.ad, shard.at, shard.mo, self._kind,
+                rows(self._states), self._params, self._tables, self._set_of[a:z], rows(self._lin_p),
+                rows(self._lin_s), self._command[a:z], self._zr[:, a:z], self._zm[:, a:z], self._vr[:, a:z], column,
+                count, b.k_t[a:z], b.c_t[a:z], b.radius[a:z], b.gap[a:z], self.force[a:z], self.a_rel[a:z],
+                self.a_wheel[a:z], live, self.error_code[a:z], self.error_x[a:z], self._scratch[a:z],
+                rows(self._log), rows(self._log_u), self.record)
+        left = steps
+        while left > 0:
             refill = np.flatnonzero(live & (column >= _CHUNK))
             if refill.size:
                 self._fill(a + refill)
-            kern.pre_step_serial(h, *args_pre)
-            shard.batch.step()
-            kern.post_step_serial(shard.qacc, shard.per_model, *args_post)
-
-    def _groups(self, cars: np.ndarray):
-        """(shard, model, slot, positions in ``cars``) for the cars of each shard."""
-        for shard in self.batch.shards:
-            inside = np.flatnonzero((cars >= shard.start) & (cars < shard.stop))
-            if inside.size:
-                k, j = shard.where(cars[inside] - shard.start)
-                yield shard, k, j, inside
+            left -= kern.run_steps(left, _CHUNK, b.timestep, *args)
 
     def _state_of(self, cars: np.ndarray) -> np.ndarray:
         """Positions and velocities of ``cars`` (the whole MuJoCo state of a quarter car)."""
         out = np.zeros((4, cars.size))
-        for shard, k, j, inside in self._groups(cars):
-            out[:, inside] = (shard.qpos[k, shard.jb[j]], shard.qpos[k, shard.jw[j]], shard.qvel[k, shard.ib[j]],
-                              shard.qvel[k, shard.iw[j]])
+        for i, c in enumerate(cars.tolist()):
+            shard, local = self.batch.shard_of(c)
+            k, j = shard.where(local)
+            q, qd = shard.qpos[k], shard.qvel[k]
+            out[:, i] = (q[shard.jb[j]], q[shard.jw[j]], qd[shard.ib[j]], qd[shard.iw[j]])
         return out
 
     def _set_state(self, cars: np.ndarray, state: np.ndarray) -> None:
-        for shard, k, j, inside in self._groups(cars):
-            shard.qpos[k, shard.jb[j]], shard.qpos[k, shard.jw[j]] = state[0, inside], state[1, inside]
-            shard.qvel[k, shard.ib[j]], shard.qvel[k, shard.iw[j]] = state[2, inside], state[3, inside]
+        for i, c in enumerate(cars.tolist()):
+            shard, local = self.batch.shard_of(c)
+            k, j = shard.where(local)
+            q, qd = shard.qpos[k], shard.qvel[k]
+            q[shard.jb[j]], q[shard.jw[j]], qd[shard.ib[j]], qd[shard.iw[j]] = state[:, i]
 
     def _collect_errors(self) -> None:
         h = self.batch.timestep

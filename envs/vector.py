@@ -21,7 +21,7 @@ import numpy as np
 from gymnasium.vector.utils import batch_space
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
-from numba import njit, prange
+from numba import njit
 
 from .batch import BatchDrive, CarBatch, copies
 from .metrics import ride_summary
@@ -30,10 +30,11 @@ from .semi_active import SENSORS, QuarterCarSemiActiveEnv, _reward_terms
 __all__ = ["QuarterCarSemiActiveVectorEnv"]
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def _rewards(log, stop, taken, mask, sos, states, geometry, out):
-    """Reward terms of each car in ``mask`` over its last ``taken`` logged samples."""
-    for c in prange(mask.size):
+    """Reward terms of each car in ``mask`` over its last ``taken`` logged samples (one
+    thread: the work is small beside the physics, and a thread pool costs more to wake)."""
+    for c in range(mask.size):
         if mask[c] and taken[c] > 0:
             block = log[c, stop[c] - taken[c]:stop[c]]
             comfort, holding, travel = _reward_terms(block, sos, states[c], geometry)
