@@ -55,7 +55,9 @@ Each ``reset(seed=...)`` draws an ISO 8608 road class from ``road_classes`` and 
 ``speed_range`` (a fixed value if one is given), a road seed, and (with ``events``) one
 event of a random kind at a random place; a fixed ``road`` replaces the draw. All randomness
 comes from the env's generator. An episode lasts ``episode_duration`` (default 10 s, 1000
-control steps; the registered ``max_episode_steps``); at its end ``info["ride_summary"]``
+control steps: the registered ``max_episode_steps``; for another length or control rate pass
+``max_episode_steps`` to ``gymnasium.make`` too, e.g. ``episode_duration=15.0,
+max_episode_steps=1500``, or the TimeLimit cuts at 1000); at its end ``info["ride_summary"]``
 holds the episode's ride metrics (:func:`envs.metrics.ride_summary`: a_w, VDV, DLC, peak
 strokes, damper energy, ...).
 
@@ -229,6 +231,9 @@ class QuarterCarSemiActiveEnv(gym.Env):
             raise ValueError(f"QuarterCarSemiActive: episode_duration = {episode_duration!r} s is shorter than one "
                              "control period")
         # ---- road and speed
+        if road_classes is None or not isinstance(road_classes, (str, tuple, list)):
+            raise ValueError(f"QuarterCarSemiActive: road_classes = {road_classes!r}: give a class or a sequence of "
+                             f"classes ({', '.join(ISO8608_CLASSES)})")
         classes = (road_classes,) if isinstance(road_classes, str) else tuple(road_classes)
         if not classes or any(c not in ISO8608_CLASSES for c in classes):
             raise ValueError(f"QuarterCarSemiActive: road_classes = {road_classes!r}: each must be one of "
@@ -258,12 +263,22 @@ class QuarterCarSemiActiveEnv(gym.Env):
             raise ValueError(f"QuarterCarSemiActive: road must be an envs.RoadProfile, got {type(road).__name__}")
         self.fixed_road = road
         # ---- observation
+        if observe is None:
+            observe = ()
+        if not isinstance(observe, (str, tuple, list)):
+            raise ValueError(f"QuarterCarSemiActive: observe = {observe!r}: give sensor names, e.g. ('body_velocity',)")
         extras = (observe,) if isinstance(observe, str) else tuple(observe)
         for name in extras:
             if name not in SENSORS or name in DEFAULT_SENSORS:
                 optional = [s for s in SENSORS if s not in DEFAULT_SENSORS]
                 raise ValueError(f"QuarterCarSemiActive: observe: {name!r} is not an optional sensor "
                                  f"(valid: {', '.join(optional)})")
+        if preview is None:
+            preview = ()
+        elif isinstance(preview, numbers.Real) and not isinstance(preview, bool):
+            preview = (preview,)
+        if not isinstance(preview, (tuple, list, np.ndarray)):
+            raise ValueError(f"QuarterCarSemiActive: preview = {preview!r}: give distances ahead [m], e.g. (1.0, 2.0)")
         self.preview = tuple(_number("preview", d, positive=True) for d in preview)
         if any(d > 20.0 for d in self.preview):
             raise ValueError(f"QuarterCarSemiActive: preview = {tuple(preview)!r} m: at most 20 m ahead")
@@ -345,6 +360,12 @@ class QuarterCarSemiActiveEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         self.road, self.speed = self._draw_road()
+        if self.preview:
+            need = float(self.road.distance[0]) + self.speed * (self.episode_duration + self._h) + max(self.preview)
+            if need > self.road.distance[-1] + 1e-9:
+                raise ValueError(f"QuarterCarSemiActive: road '{self.road.name}' ends at {self.road.distance[-1]:g} m; "
+                                 f"the episode at {self.speed:g} m/s with preview {max(self.preview):g} m ahead needs "
+                                 f"{need:g} m")
         # the episode's control steps plus the one physics step before the first observation
         physics_steps = self.episode_steps * self.steps_per_action + 1
         self._drive = Drive(self.car, self.road, self.speed, physics_steps * self._h, command=0.0,
@@ -412,7 +433,7 @@ class QuarterCarSemiActiveEnv(gym.Env):
         r_travel = -self.travel_weight * travel - (self.leave_penalty if terminated else 0.0)
         reward = r_comfort + r_holding + r_travel
         self._step_count += 1
-        truncated = not terminated and self._step_count >= self.episode_steps
+        truncated = not terminated and self._step_count >= self._episode_limit()
         info = {"reward_comfort": r_comfort, "reward_road_holding": r_holding, "reward_travel": r_travel,
                 "command": u, "time_s": drive.steps_done * self._h}
         if terminated:
@@ -422,6 +443,12 @@ class QuarterCarSemiActiveEnv(gym.Env):
             info["ride_summary"] = self.episode_summary()
         obs = self._observe() if drive.steps_done else np.zeros(self._high.size, dtype=np.float32)
         return obs, reward, terminated, truncated, info
+
+    def _episode_limit(self) -> int:
+        """Steps the episode lasts: its own length, or a shorter limit of the registered spec
+        (gymnasium's TimeLimit truncates there; the env ends there too, with its summary)."""
+        limit = getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None
+        return min(self.episode_steps, limit) if limit else self.episode_steps
 
     # ---- results and rendering -------------------------------------------------------
 

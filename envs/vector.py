@@ -115,6 +115,7 @@ class QuarterCarSemiActiveVectorEnv(VectorEnv):
         roads = [road for road, _ in episodes]
         speeds = [speed for _, speed in episodes]
         physics_steps = t.episode_steps * self._k + 1
+        self._drive = None  # the last episode's log goes before the next one is allocated
         self._drive = BatchDrive(self.batch, roads, speeds, physics_steps * self._h, commands=0.0, record=True,
                                  on_error="mark")
         self._filters[:] = 0.0

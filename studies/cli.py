@@ -645,13 +645,15 @@ def _run_control(args) -> int:
     if abs(physics_rate / args.control_rate - round(physics_rate / args.control_rate)) > 1e-6:
         raise ValueError(f"--control-rate {args.control_rate:g} Hz: the physics rate {physics_rate:g} Hz must be an "
                          "integer multiple of it")
+    if not (args.transmissibility_duration == 0.0 or args.transmissibility_duration >= 10.0):
+        raise ValueError(f"--transmissibility-duration {args.transmissibility_duration:g} s: give 0 (none) or at "
+                         "least 10 s")
     cases = default_cases(args.classes, args.speeds, args.duration, args.seed,
                           None if args.bump.lower() == "none" else args.bump, args.bump_speed)
     _check_out(args.out)
     writer = ControlWriter(args.out)
     settings = {"classes": args.classes, "speeds_km_h": args.speeds, "duration_s": args.duration,
                 "bump": args.bump, "seed": args.seed, "fidelity": args.fidelity}
-    vehicle = vehicle.replace(**{"simulation.timestep": vehicle.simulation.timestep})
     result, files = _stream(writer, lambda: run_control(
         vehicle, damper_params, fidelity=args.fidelity, cases=cases, control_rate=args.control_rate,
         transmissibility_duration=args.transmissibility_duration, tune_crossover=not args.no_tuning,

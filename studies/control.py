@@ -72,7 +72,9 @@ class ControlCase:
 def default_cases(classes: Sequence[str] = ("B", "C", "D"), speeds_kmh: Sequence[float] = (50.0, 90.0),
                   duration: float = 20.0, seed: int = 0, bump: str | None = "half_sine",
                   bump_speed_kmh: float = 40.0) -> list[ControlCase]:
-    """Every class at every speed (a seed per class, so the same road at each speed), and a bump."""
+    """Every class at every speed (a seed per class), and a bump. Within a case every
+    controller drives the same road; a class's road differs from speed to speed (its length
+    follows the speed, and the synthesis with it)."""
     for c in classes:
         if str(c).upper() not in ISO8608_CLASSES:
             raise ValueError(f"road class {c!r}: unknown (valid: A-H)")
@@ -101,9 +103,11 @@ def make_env(case: ControlCase, vehicle: VehicleParameters | None = None,
     if case.event is not None:
         event = default_event(case.event)
         road = event_road([(_LEAD, event)], case.speed * case.duration + _LEAD + event.length + 10.0)
+    physics_rate = 1.0 / (vehicle_preset() if vehicle is None else vehicle).simulation.timestep
     return QuarterCarSemiActiveEnv(vehicle=vehicle, damper=fidelity, damper_params=damper_params,
                                    road_classes=case.road_class or "C", speed_range=case.speed, road=road,
-                                   episode_duration=case.duration, control_rate=control_rate, observe=observe)
+                                   episode_duration=case.duration, control_rate=control_rate,
+                                   physics_rate=physics_rate, observe=observe)
 
 
 def make_vector_env(case: ControlCase, count: int, vehicle: VehicleParameters | None = None,
@@ -114,7 +118,7 @@ def make_vector_env(case: ControlCase, count: int, vehicle: VehicleParameters | 
     return QuarterCarSemiActiveVectorEnv(
         count, vehicle=vehicle, damper=fidelity, damper_params=damper_params, road_classes=single.road_classes,
         speed_range=case.speed, road=single.fixed_road, episode_duration=case.duration, control_rate=control_rate,
-        observe=observe)
+        physics_rate=single.physics_rate, observe=observe)
 
 
 def run_episodes(venv: QuarterCarSemiActiveVectorEnv, acts: Sequence[Callable[[np.ndarray], np.ndarray]],
@@ -367,6 +371,9 @@ def run_control(
     seed : int
         Seed of the transmissibility and tuning roads.
     """
+    if not (transmissibility_duration == 0.0 or transmissibility_duration >= _SKIP + 8.0):
+        raise ValueError(f"transmissibility duration = {transmissibility_duration!r} s: give 0 (none) or at least "
+                         f"{_SKIP + 8.0:g} s (two 4 s analysis segments after the {_SKIP:g} s start)")
     if fidelity not in ("dynamic", "quasi-static"):
         raise ValueError(f"fidelity {fidelity!r}: the comparison needs a hydraulic damper with its semi-active "
                          "valve (dynamic or quasi-static)")

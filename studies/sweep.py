@@ -160,40 +160,56 @@ def plan_road(plan: SweepPlan):
     return envelope(road, plan.contact_length) if plan.contact_length > 0.0 else road
 
 
-def run_cases(plan: SweepPlan, indices: list[int], threads: int | None = None) -> list[dict]:
-    """Cases ``indices`` of the plan driven together as one batch; their rows.
+def run_cases(plan: SweepPlan, indices: list[int], threads: int | None = None) -> tuple[list[dict], dict[int, str]]:
+    """Cases ``indices`` of the plan driven together as batches; their rows and failures.
 
     The unit of work of a sweep, on this machine and on a cluster alike. A car in a batch
     drives exactly as it would alone (:mod:`envs.batch`), so rows do not depend on how the
-    cases are grouped or where they run.
+    cases are grouped or where they run. Cases with another physics step or integrator (a
+    swept ``vehicle.simulation.*``) go into batches of their own.
 
-    Raises
-    ------
-    ValueError
-        When a case leaves the car's model (naming the case and where).
+    Returns
+    -------
+    (list of dict, dict)
+        The rows of the cases that finished, and ``{case: message}`` for those that left the
+        car's model (bottoming out, a tyre through the road).
     """
     from envs.batch import BatchDrive, CarBatch
     from envs.metrics import ride_summary
     from studies.bump import make_car
 
-    params = [case_parameters(plan, i) for i in indices]
-    cars = [make_car(vehicle, damper, plan.fidelity) for damper, vehicle in params]
-    drive = BatchDrive(CarBatch(cars, threads=threads), plan_road(plan), plan.speed_kmh / 3.6, plan.duration,
-                       on_error="mark")
-    drive.hold(0.0, drive.n_steps)
-    rows = []
-    for c, index in enumerate(indices):
-        if c in drive.errors:
-            raise ValueError(f"case {index}: {drive.errors[c].split(': ', 1)[1]}")
-        figures = ride_summary(drive.result(c), params[c][1], skip=2.0)
-        rows.append({"case": index, **dict(zip(plan.names, plan.values[index])), **{k: figures[k] for k in FIGURES}})
-    return rows
+    params = {i: case_parameters(plan, i) for i in indices}
+    groups: dict = {}
+    for i in indices:
+        sim = params[i][1].simulation
+        groups.setdefault((sim.timestep, sim.integrator), []).append(i)
+    rows, failures = {}, {}
+    road = plan_road(plan)
+    for members in groups.values():
+        cars = [make_car(params[i][1], params[i][0], plan.fidelity) for i in members]
+        drive = BatchDrive(CarBatch(cars, threads=threads), road, plan.speed_kmh / 3.6, plan.duration,
+                           on_error="mark")
+        drive.hold(0.0, drive.n_steps)
+        for c, index in enumerate(members):
+            if c in drive.errors:
+                failures[index] = f"case {index}: {drive.errors[c].split(': ', 1)[1]}"
+                continue
+            figures = ride_summary(drive.result(c), params[index][1], skip=2.0)
+            rows[index] = {"case": index, **dict(zip(plan.names, plan.values[index])),
+                           **{k: figures[k] for k in FIGURES}}
+    return [rows[i] for i in sorted(rows)], failures
 
 
 def batch_size(plan: SweepPlan, memory: float = 256e6) -> int:
-    """Cases per batch: the recorded histories (80 bytes a car-step) within ``memory`` bytes."""
-    steps = max(1, int(round(plan.duration * 1000.0)))
-    return int(min(512, max(8, memory // (80 * steps))))
+    """Cases per batch: the recorded histories (80 bytes a car-step) within ``memory`` bytes,
+    at the plan's shortest physics step."""
+    _, vehicle = plan.bases()
+    step = vehicle.simulation.timestep
+    if "vehicle.simulation.timestep" in plan.names:
+        column = plan.names.index("vehicle.simulation.timestep")
+        step = min([step] + [row[column] for row in plan.values])
+    steps = max(1, int(round(plan.duration / step)))
+    return int(min(512, max(1, memory // (80 * steps))))
 
 
 def road_iri(plan: SweepPlan) -> float:
@@ -245,8 +261,8 @@ def run_sweep(plan: SweepPlan, out_dir: Path, *, workers: int | None = None, sch
     Raises
     ------
     ValueError
-        If ``out_dir`` holds a different sweep (its ``plan.json`` differs), or a case leaves
-        the car's model.
+        If ``out_dir`` holds a different sweep (its ``plan.json`` differs), or, after every
+        other case is written, when cases left the car's model (naming them).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -276,12 +292,16 @@ def run_sweep(plan: SweepPlan, out_dir: Path, *, workers: int | None = None, sch
     rows = dict(done)
     finished = 0
 
-    def record(batch_rows: list[dict]) -> None:
+    failures: dict[int, str] = {}
+
+    def record(result: tuple[list[dict], dict[int, str]]) -> None:
         nonlocal finished
+        batch_rows, batch_failures = result
         writer.rows([[row[c] for c in columns] for row in batch_rows])
         for row in batch_rows:
             rows[row["case"]] = row
-        finished += len(batch_rows)
+        failures.update(batch_failures)
+        finished += len(batch_rows) + len(batch_failures)
         elapsed = time.perf_counter() - started
         left = elapsed / finished * (len(todo) - finished)
         say(f"sweep: {len(done) + finished}/{len(plan.values)} done, {elapsed:.0f} s elapsed, about {left:.0f} s left")
@@ -303,6 +323,12 @@ def run_sweep(plan: SweepPlan, out_dir: Path, *, workers: int | None = None, sch
         writer.close()
         if client is not None:
             client.close()
+    if failures:  # every finished case is written; the failed ones run again on a resume
+        first = sorted(failures)
+        raise ValueError(f"{len(failures)} of {len(plan.values)} cases left the car's model (their rows are not "
+                         f"written; the others are): {failures[first[0]]}"
+                         + (f"; also cases {', '.join(map(str, first[1:6]))}{' ...' if len(first) > 6 else ''}"
+                            if len(first) > 1 else ""))
     return [rows[i] for i in sorted(rows)]
 
 

@@ -60,7 +60,7 @@ def test_theory_checks_hold_on_the_transmissibilities(fmap):
 def test_qcar_control_writes_its_files(tmp_path, capsys):
     out = tmp_path / "control"
     code = main(["control", "--classes", "C", "--speeds", "60", "--duration", "4", "--bump", "cleat",
-                 "--transmissibility-duration", "8", "--no-tuning", "--out", str(out)])
+                 "--transmissibility-duration", "10", "--no-tuning", "--out", str(out)])
     assert code == 0
     printed = capsys.readouterr().out
     assert "what the theory says" in printed and "class C 60 km/h" in printed
@@ -93,3 +93,12 @@ def test_a_case_that_breaks_the_car_is_an_error_not_a_traceback(tmp_path):
     case = ControlCase("huge", 20.0, 2.0, 0, "H")  # class H at 72 km/h: far beyond the car's travel
     with pytest.raises(ValueError, match="left its model"):
         run_control(cases=[case], controllers=[Passive(1.0)], transmissibility_duration=0.0)
+
+
+def test_the_vehicle_physics_step_is_kept_and_short_transmissibility_runs_refused():
+    from studies.control import make_env
+
+    fine = vehicle_preset().replace(**{"simulation.timestep": 5e-4})
+    assert make_env(ControlCase("c", 15.0, 4.0, 0, "C"), fine).physics_rate == 2000.0
+    with pytest.raises(ValueError, match="transmissibility duration"):
+        run_control(cases=[], controllers=[Passive(1.0)], transmissibility_duration=3.5)

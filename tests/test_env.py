@@ -249,3 +249,28 @@ def test_events_are_placed_on_the_road():
     env = QuarterCarSemiActiveEnv(events=("cleat",), **SHORT)
     _, info = env.reset(seed=4)
     assert "cleat" in info["road"]
+
+
+def test_a_longer_episode_through_gym_make_passes_its_limit():
+    """gym.make wraps TimeLimit(1000) (10 s at 100 Hz); another length passes its own
+    max_episode_steps (docstring), and the episode ends there with its ride summary."""
+    env = gym.make("QuarterCarSemiActive-v0", episode_duration=12.0, max_episode_steps=1200, damper="linear")
+    env.reset(seed=0)
+    for step in range(1, 1201):
+        _, _, terminated, truncated, info = env.step(np.array([0.5], np.float32))
+        if terminated or truncated:
+            break
+    assert step == 1200 and truncated and "ride_summary" in info
+
+
+def test_keyword_shapes_and_preview_coverage():
+    env = QuarterCarSemiActiveEnv(observe=None, preview=2.0, **SHORT)
+    assert env.observation_names[-1] == "road_preview_2m"
+    with pytest.raises(ValueError, match="road_classes"):
+        QuarterCarSemiActiveEnv(road_classes=None)
+    with pytest.raises(ValueError, match="preview"):
+        QuarterCarSemiActiveEnv(preview="far")
+    # a fixed road that covers the episode but not the look-ahead: refused at reset
+    env = QuarterCarSemiActiveEnv(road=event_road([], 42.0), speed_range=20.0, episode_duration=2.0, preview=(5.0,))
+    with pytest.raises(ValueError, match="preview 5 m ahead"):
+        env.reset(seed=0)

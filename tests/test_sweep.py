@@ -93,3 +93,25 @@ def test_sweep_starts_from_a_given_damper_file(tmp_path, capsys):
     plan = json.loads((out / "plan.json").read_text())
     assert plan["damper_base"]["gas"]["charge_pressure"] == 6.5e5
     assert plan["vehicle_base"]["masses"]["sprung"] == 310.0
+
+
+def test_a_failing_case_keeps_the_others_and_is_named(tmp_path):
+    """A soft spring on class F bottoms out (case 1); the five others are written, the error
+    names case 1, and a resume runs only that case again."""
+    plan = make_plan([parse_range("vehicle.suspension.spring_rate=2000:40000:6")], road_class="F", speed_kmh=40.0,
+                     duration=3.5, contact_length=0.0)
+    out = tmp_path / "sw"
+    with pytest.raises(ValueError, match=r"1 of 6 cases left the car's model .*case 1: "):
+        run_sweep(plan, out, progress=lambda s: None)
+    assert sorted(int(r["case"]) for r in _rows(out / "results.csv")) == [0, 2, 3, 4, 5]
+    messages = []
+    with pytest.raises(ValueError, match="case 1"):
+        run_sweep(plan, out, progress=messages.append)
+    assert "5 already done, 1 to run" in messages[0]
+
+
+def test_the_physics_step_can_be_swept(tmp_path):
+    plan = make_plan([parse_range("vehicle.simulation.timestep=0.0005:0.001:2")], duration=3.0, speed_kmh=50.0)
+    rows = run_sweep(plan, tmp_path / "dt", progress=lambda s: None)
+    aw = [float(r["a_w_m_s2"]) for r in rows]
+    assert aw[0] == pytest.approx(aw[1], rel=0.01)  # halving the step changes a_w by well under 1 %
