@@ -33,7 +33,7 @@ from damper.models import QuasiStaticDamper, _Hydraulic
 
 from . import _batch_kernels as kern
 from .roads import RoadProfile
-from .simulator import RECORD, QuarterCar, RunResult, _positive_real, _real, _step_count
+from .simulator import RECORD, QuarterCar, RunResult, _check_commands, _positive_real, _real, _step_count
 from .vehicle import GRAVITY, build_spec
 
 __all__ = ["BatchDrive", "CarBatch", "copies"]
@@ -269,7 +269,7 @@ class BatchDrive:
         h = batch.timestep
         self.n_steps = _step_count(self.duration, h)
         u0 = np.array(_per_car("commands", commands, n, _real))
-        self._check_commands(u0)
+        _check_commands(u0)
         start_list = [None] * n if starts is None else _per_car("starts", starts, n, _real)
         self.starts = np.array([float(r.distance[0]) if s is None else s for r, s in zip(self.roads, start_list)])
         self.levels = np.zeros(n)
@@ -329,13 +329,6 @@ class BatchDrive:
             self._reset_car(c, float(u0[c]))
 
     # ---- set-up ------------------------------------------------------------------------
-
-    @staticmethod
-    def _check_commands(u: np.ndarray) -> None:
-        inside = (u >= 0.0) & (u <= 1.0)
-        if not np.all(inside):
-            bad = int(np.flatnonzero(~inside)[0])
-            raise ValueError(f"command[{bad}] = {float(u[bad])!r} must be in [0, 1]")
 
     def _check_road(self, c: int) -> None:
         road, x0, speed = self.roads[c], self.starts[c], self.speeds[c]
@@ -418,7 +411,7 @@ class BatchDrive:
         if speed is not None:
             self.speeds[c] = _positive_real("speed", speed)
         command = _real("command", command)
-        self._check_commands(np.array([command]))
+        _check_commands(np.array([command]))
         self._check_road(c)
         self._reset_car(c, command)
 
@@ -440,7 +433,7 @@ class BatchDrive:
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
             raise ValueError(f"steps = {steps!r} must be an integer >= 1")
         u = np.broadcast_to(np.asarray(commands, dtype=float), (self.batch.size,))
-        self._check_commands(u)
+        _check_commands(u)
         active = self.alive.copy() if cars is None else self.alive & np.asarray(cars, dtype=bool)
         if int(self.steps[active].max(initial=0)) + steps > self.n_steps:
             raise ValueError(f"{steps} more physics steps go beyond the drive's {self.n_steps}")

@@ -25,7 +25,7 @@ from numba import njit
 
 from .batch import BatchDrive, CarBatch, copies
 from .metrics import ride_summary
-from .semi_active import SENSORS, QuarterCarSemiActiveEnv, _reward_terms
+from .semi_active import QuarterCarSemiActiveEnv, _reward_terms
 
 __all__ = ["QuarterCarSemiActiveVectorEnv"]
 
@@ -232,5 +232,3 @@ class QuarterCarSemiActiveVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         self._drive = None
 
-
-assert set(SENSORS)  # the observation table is the single env's

@@ -17,7 +17,6 @@ Every figure is the best of ``rounds`` (the machine is shared and noisy).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -206,5 +205,3 @@ def run_bench(*, rounds: int = 2, sizes=(1, 100, 1000, 10000), single_seconds: f
         f" vs ours {rms:.4f} m/s^2, difference RMS {peer['rms_difference']:.4f}")
     return BenchResult(single=single, batch=batch, batch_linear=batch_linear, vector_env=vector, solve_ivp=peer)
 
-
-assert math.isfinite(SPEED)

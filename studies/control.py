@@ -95,30 +95,33 @@ def default_cases(classes: Sequence[str] = ("B", "C", "D"), speeds_kmh: Sequence
     return cases
 
 
-def make_env(case: ControlCase, vehicle: VehicleParameters | None = None,
-             damper_params: DamperParameters | None = None, *, fidelity: str = "dynamic",
-             control_rate: float = 100.0, observe: Sequence[str] = OBSERVE) -> QuarterCarSemiActiveEnv:
-    """The environment of one case (its road fixed by the case's seed or event)."""
+def _env_settings(case: ControlCase, vehicle: VehicleParameters | None, damper_params: DamperParameters | None,
+                  fidelity: str, control_rate: float, observe: Sequence[str]) -> dict:
+    """The env keywords of one case (its road fixed by the case's seed or event)."""
     road = None
     if case.event is not None:
         event = default_event(case.event)
         road = event_road([(_LEAD, event)], case.speed * case.duration + _LEAD + event.length + 10.0)
     physics_rate = 1.0 / (vehicle_preset() if vehicle is None else vehicle).simulation.timestep
-    return QuarterCarSemiActiveEnv(vehicle=vehicle, damper=fidelity, damper_params=damper_params,
-                                   road_classes=case.road_class or "C", speed_range=case.speed, road=road,
-                                   episode_duration=case.duration, control_rate=control_rate,
-                                   physics_rate=physics_rate, observe=observe)
+    return {"vehicle": vehicle, "damper": fidelity, "damper_params": damper_params,
+            "road_classes": case.road_class or "C", "speed_range": case.speed, "road": road,
+            "episode_duration": case.duration, "control_rate": control_rate, "physics_rate": physics_rate,
+            "observe": observe}
+
+
+def make_env(case: ControlCase, vehicle: VehicleParameters | None = None,
+             damper_params: DamperParameters | None = None, *, fidelity: str = "dynamic",
+             control_rate: float = 100.0, observe: Sequence[str] = OBSERVE) -> QuarterCarSemiActiveEnv:
+    """The environment of one case (its road fixed by the case's seed or event)."""
+    return QuarterCarSemiActiveEnv(**_env_settings(case, vehicle, damper_params, fidelity, control_rate, observe))
 
 
 def make_vector_env(case: ControlCase, count: int, vehicle: VehicleParameters | None = None,
                     damper_params: DamperParameters | None = None, *, fidelity: str = "dynamic",
                     control_rate: float = 100.0, observe: Sequence[str] = OBSERVE) -> QuarterCarSemiActiveVectorEnv:
     """``count`` cars of one case in the native vector env (each on the case's road)."""
-    single = make_env(case, vehicle, damper_params, fidelity=fidelity, control_rate=control_rate, observe=observe)
-    return QuarterCarSemiActiveVectorEnv(
-        count, vehicle=vehicle, damper=fidelity, damper_params=damper_params, road_classes=single.road_classes,
-        speed_range=case.speed, road=single.fixed_road, episode_duration=case.duration, control_rate=control_rate,
-        physics_rate=single.physics_rate, observe=observe)
+    return QuarterCarSemiActiveVectorEnv(count, **_env_settings(case, vehicle, damper_params, fidelity, control_rate,
+                                                                observe))
 
 
 def run_episodes(venv: QuarterCarSemiActiveVectorEnv, acts: Sequence[Callable[[np.ndarray], np.ndarray]],
