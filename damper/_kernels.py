@@ -30,6 +30,13 @@ from numba import njit
 
 from .elements import disc_valve_flow, orifice_flow
 
+# The kernels never allocate: they work in place on arrays their caller owns and return
+# scalars. Compiled without numba's reference counting, slicing or passing an array costs
+# nothing; with it, every view and call did an atomic increment and decrement of the array's
+# count, measured as 20-40 % of a dynamic step (and a cache line that two threads stepping
+# cars of one batch would fight over).
+kernel = njit(cache=True, _nrt=False)
+
 # ---- packed parameters --------------------------------------------------------------
 P_RHO = 0  # oil density [kg/m^3]
 P_PATM = 1  # ambient pressure [Pa]
@@ -101,7 +108,7 @@ _TOL_P = 300.0
 _MAX_NEWTON = 25
 
 
-@njit(cache=True)
+@kernel
 def stage_flow(y, P, o):
     """One-way valve in parallel with its always-open disc orifices; forward drop y [Pa]."""
     qb, gb = orifice_flow(y, P[o + K_BLEED], P[o + DPT_BLEED])
@@ -110,7 +117,7 @@ def stage_flow(y, P, o):
     return qb + qv, gb + gv
 
 
-@njit(cache=True)
+@kernel
 def orifice_drop(q, conductance, dp_transition):
     """Inverse of :func:`damper.elements.orifice_flow`: pressure drop for flow ``q`` [Pa].
 
@@ -121,7 +128,7 @@ def orifice_drop(q, conductance, dp_transition):
     return dp if q >= 0.0 else -dp
 
 
-@njit(cache=True)
+@kernel
 def passage_flow_direct(dp, P, o):
     """Holes in series with a stage; the massless internal node set by flow continuity.
 
@@ -168,7 +175,7 @@ def passage_flow_direct(dp, P, o):
     return qs, g_series, y
 
 
-@njit(cache=True)
+@kernel
 def passage_flow(dp, T, passage, S):
     """Tabulated passage characteristic Q(dp): cubic Hermite on exact values and slopes.
 
@@ -199,21 +206,36 @@ def passage_flow(dp, T, passage, S):
     i = int(S[S_IDX0 + passage])
     if i < 0 or i > n - 2:
         i = n // 2
-    if not (xs[i] <= dp < xs[i + 1]):
-        if xs[max(i - 1, 0)] <= dp < xs[i]:
-            i -= 1
-        elif i + 2 < n and xs[i + 1] <= dp < xs[i + 2]:
-            i += 1
+    # hunt from the last interval: gallop away from it, then bisect the bracket found (a
+    # Newton iteration usually moves a few intervals; a plain bisection of the whole table
+    # took ~10 unpredictable branches)
+    if dp >= xs[i + 1]:
+        lo = i + 1
+        hi = lo + 1
+        stride = 1
+        while hi < n - 1 and xs[hi] <= dp:
+            lo = hi
+            stride *= 2
+            hi = lo + stride
+        hi = min(hi, n - 1)
+    elif dp < xs[i]:
+        hi = i
+        lo = hi - 1
+        stride = 1
+        while lo > 0 and xs[lo] > dp:
+            hi = lo
+            stride *= 2
+            lo = hi - stride
+        lo = max(lo, 0)
+    else:
+        lo, hi = i, i + 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= dp:
+            lo = mid
         else:
-            lo = 0
-            hi = n - 1
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if xs[mid] <= dp:
-                    lo = mid
-                else:
-                    hi = mid
-            i = lo
+            hi = mid
+    i = lo
     S[S_IDX0 + passage] = i
     x0 = xs[i]
     width = xs[i + 1] - x0
@@ -229,7 +251,7 @@ def passage_flow(dp, T, passage, S):
     return q, max(dq, 0.0)
 
 
-@njit(cache=True)
+@kernel
 def semi_active_flow(dp, opening, P):
     """Semi-active bypass orifice R -> C at lagged ``opening`` in [0, 1], law (1)."""
     if opening <= 0.0:
@@ -238,14 +260,14 @@ def semi_active_flow(dp, opening, P):
     return orifice_flow(dp, opening * P[P_SA_K], P[P_SA_DPT] / max(opening, 1e-3))
 
 
-@njit(cache=True)
+@kernel
 def specific_volume(p, P):
     """s(p) of :func:`oil_pressure`: volume at ``p`` per volume at ambient pressure [-]."""
     air = P[P_AIR]
     return (1.0 - air) * (1.0 - (p - P[P_PATM]) / P[P_BETA]) + air * P[P_PATM] / p
 
 
-@njit(cache=True)
+@kernel
 def network_flows(p_r, p_c, p_e, opening, P, T, S):
     """Net flows R -> C and C -> E with their conductances; writes passage flows to ``S``.
 
@@ -279,7 +301,7 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S):
     return q_rc / s_rc, (g0 + g1 + gsa) / s_rc, q_ce / s_ce, (g2 + g3) / s_ce, q_rc, q_ce
 
 
-@njit(cache=True)
+@kernel
 def oil_pressure(content, volume, P):
     """Chamber pressure from its oil content; entrained air and a vapour floor.
 
@@ -322,7 +344,7 @@ def oil_pressure(content, volume, P):
     return p, -(volume / content) / (content * ds), 0.0
 
 
-@njit(cache=True)
+@kernel
 def gas_pressure(reserve_oil, P):
     """Polytropic gas spring of the reserve, ``p = p_g0 (V_g0 / V_g)^n``; reserve oil taken
     as incompressible (its air-free stiffness is 1e3 times the gas's).
@@ -339,7 +361,7 @@ def gas_pressure(reserve_oil, P):
     return p, P[P_NPOLY] * p / vg, vg
 
 
-@njit(cache=True)
+@kernel
 def rod_force(p_r, p_c, velocity, P):
     """Rod force, tension positive (resists extension), and its friction part [N].
 
@@ -349,7 +371,7 @@ def rod_force(p_r, p_c, velocity, P):
     return p_r * P[P_AR] - p_c * P[P_AP] + P[P_PATM] * P[P_AROD] + friction, friction
 
 
-@njit(cache=True)
+@kernel
 def _store_readouts(S, p_r, p_c, p_e, gas_volume, force, friction, power):
     """Write the readouts both fidelities share at the end of a step."""
     S[O_PR] = p_r
@@ -361,7 +383,7 @@ def _store_readouts(S, p_r, p_c, p_e, gas_volume, force, friction, power):
     S[O_POWER] = power
 
 
-@njit(cache=True)
+@kernel
 def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
     """Newton's starting point: the oil content that continues the pressure linearly.
 
@@ -376,7 +398,7 @@ def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
     return volume / specific_volume(predicted, P)
 
 
-@njit(cache=True)
+@kernel
 def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
     """Residuals ``nu - nu0 + h Q_out(nu)`` of an implicit stage, the pieces of their
     Jacobian and the volume flows Q_RC, Q_CE (for the heat rate)."""
@@ -390,7 +412,7 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
     return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce
 
 
-@njit(cache=True)
+@kernel
 def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, opening):
     """Solve one implicit stage ``nu - base + h Q_out(nu) = 0`` for the contents of R and C.
 
@@ -468,13 +490,13 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, opening):
     return True, nur, nuc, pr, pc, pe, void_r, void_c, vg, qrc, qce, evaluations
 
 
-@njit(cache=True)
+@kernel
 def _extrapolate(S, i):
     """Next change of stage quantity ``i`` from its last two: ``2 d1 - d0``."""
     return 2.0 * S[S_DSTAGE + i] - S[S_DSTAGE_OLD + i]
 
 
-@njit(cache=True)
+@kernel
 def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_mid, opening_end):
     """One substep of extrapolated implicit Euler; False if a Newton solve fails.
 
@@ -550,7 +572,7 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     return True
 
 
-@njit(cache=True)
+@kernel
 def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
     """Advance the dynamic damper over a host step ending at (x1, v1); return the force.
 
@@ -608,7 +630,7 @@ def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
 # ---- quasi-static fidelity ---------------------------------------------------------
 
 
-@njit(cache=True)
+@kernel
 def _branch(which, dp, opening, T, P, S):
     """Net flow of the piston (which=0, R -> C vs p_R - p_C) or base (which=1, C -> E)."""
     if which == 0:
@@ -621,7 +643,7 @@ def _branch(which, dp, opening, T, P, S):
     return q2 - q3, g2 + g3
 
 
-@njit(cache=True)
+@kernel
 def _balance(which, p, target, p_vap, opening, T, P, S):
     """Residual and slope of a flow balance; the residual decreases with the unknown ``p``.
 
@@ -641,7 +663,7 @@ def _balance(which, p, target, p_vap, opening, T, P, S):
     return q1 - q2 - target, -(g1 + g2)
 
 
-@njit(cache=True)
+@kernel
 def _solve_balance(which, target, p_vap, opening, T, P, S, lower, slot):
     """Root ``p >= lower`` of a decreasing balance (see :func:`_balance`).
 
@@ -694,7 +716,7 @@ def _solve_balance(which, target, p_vap, opening, T, P, S, lower, slot):
     return p
 
 
-@njit(cache=True)
+@kernel
 def quasi_static_step(S, P, T, x1, v1, dt, command):
     """Quasi-static damper: incompressible oil, algebraic flow balance at (x1, v1).
 
@@ -740,7 +762,7 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
 # ---- entry points on one buffer [S | P | T] (one array: a cheaper call from Python) ----
 
 
-@njit(cache=True)
+@kernel
 def _views(buf):
     p0 = S_SIZE
     t0 = S_SIZE + P_SIZE
@@ -749,7 +771,7 @@ def _views(buf):
     return buf[:p0], P, buf[t0:t0 + 16 * n].reshape((4, 4, n))
 
 
-@njit(cache=True)
+@kernel
 def dynamic_step_buffer(buf, x1, v1, dt, command):
     """:func:`dynamic_step` on a packed buffer; NaN also for dt <= 0 or command outside [0, 1]."""
     if not (0.0 < dt < math.inf and 0.0 <= command <= 1.0):
@@ -758,7 +780,7 @@ def dynamic_step_buffer(buf, x1, v1, dt, command):
     return dynamic_step(S, P, T, x1, v1, dt, command, P[P_MAX_SUBSTEP])
 
 
-@njit(cache=True)
+@kernel
 def quasi_static_step_buffer(buf, x1, v1, dt, command):
     """:func:`quasi_static_step` on a packed buffer; NaN also for bad dt or command."""
     if not (0.0 < dt < math.inf and 0.0 <= command <= 1.0):
