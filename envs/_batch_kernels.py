@@ -3,7 +3,7 @@
 :func:`run_steps` does for every car of a shard what one pass of
 :meth:`envs.simulator.Drive._advance` does for one car, with the same floating-point
 operations in the same order, and calls MuJoCo's ``mj_step`` on each of the shard's models
-itself (through ctypes, the C function the Python binding wraps), so a whole hold runs
+itself (the C function the Python binding wraps, called at its address), so a whole hold runs
 without returning to Python. A car in a batch follows the trajectory of the same car driven
 alone bit for bit (``tests/test_batch.py``).
 """
@@ -20,9 +20,11 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 import mujoco  # noqa: E402
-from numba import njit  # noqa: E402
+from llvmlite import ir  # noqa: E402
+from numba import njit, types  # noqa: E402
+from numba.extending import intrinsic  # noqa: E402
 
-from damper._kernels import P_MAX_SUBSTEP, P_TABLE_N, dynamic_step, quasi_static_step  # noqa: E402
+from damper._kernels import P_MAX_SUBSTEP, P_TABLE_N, dynamic_step, kernel, quasi_static_step  # noqa: E402
 
 KIND_DYNAMIC, KIND_QUASI_STATIC, KIND_LINEAR = 0, 1, 2
 ERR_NONE, ERR_TYRE, ERR_DAMPER = 0, 1, 2
@@ -35,7 +37,7 @@ LP_REB, LP_COMP, LP_SOFT, LP_DECAY = 0, 1, 2, 3
 LS_OPEN, LS_ENERGY, LS_FORCE, LS_VEL = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@kernel
 def linear_step(p, s, velocity, dt, command):
     """:meth:`damper.LinearDamper.step` on arrays (its operations, in its order)."""
     s[LS_OPEN] = command + (s[LS_OPEN] - command) * p[LP_DECAY]
@@ -49,30 +51,74 @@ def linear_step(p, s, velocity, dt, command):
 
 
 
-def _load_mj_step():
-    """MuJoCo's C ``mj_step(const mjModel*, mjData*)`` from the library the binding loaded."""
+# what a shard's compiled loop reads of each of its MuJoCo datas: the addresses of these
+# arrays (float64), one row per model (FIELD_* columns)
+FIELD_QPOS, FIELD_QVEL, FIELD_QACC, FIELD_CTRL, FIELD_MOCAP = range(5)
+DATA_FIELDS = ("qpos", "qvel", "qacc", "ctrl", "mocap_pos")
+
+
+def _mj_step_address() -> int:
+    """Address of MuJoCo's C ``mj_step(const mjModel*, mjData*)`` in the library the binding loaded."""
     found = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")) +
                    glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco*.dylib")))
     if not found:
         raise ImportError(f"envs.batch: MuJoCo's C library not found next to {mujoco.__file__}")
-    step = ctypes.CDLL(found[0]).mj_step
-    step.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-    step.restype = None
-    return step
+    return ctypes.cast(ctypes.CDLL(found[0]).mj_step, ctypes.c_void_p).value
 
 
-mj_step = _load_mj_step()
+MJ_STEP = _mj_step_address()
 
 
-@njit(cache=False, nogil=True)
-def run_steps(steps, chunk, h, model_ptr, data_ptr, qpos, qvel, qacc, ctrl, mocap, per_model, jb, jw, ib, iw, ad,
+@intrinsic
+def _load(typingctx, address, index):
+    """Element ``index`` of the float64 array at ``address`` (a MuJoCo data array)."""
+
+    def codegen(context, builder, signature, args):
+        base = builder.inttoptr(args[0], ir.DoubleType().as_pointer())
+        return builder.load(builder.gep(base, [args[1]]))
+
+    return types.float64(types.int64, types.int64), codegen
+
+
+@intrinsic
+def _store(typingctx, address, index, value):
+    """Set element ``index`` of the float64 array at ``address``."""
+
+    def codegen(context, builder, signature, args):
+        base = builder.inttoptr(args[0], ir.DoubleType().as_pointer())
+        builder.store(args[2], builder.gep(base, [args[1]]))
+        return context.get_dummy_value()
+
+    return types.void(types.int64, types.int64, types.float64), codegen
+
+
+@intrinsic
+def _call_step(typingctx, function, model, data):
+    """Call ``void f(void*, void*)`` at address ``function``: MuJoCo's mj_step(model, data).
+
+    The addresses are arguments, not constants of the compiled code, so the loop can be
+    cached on disk (a ctypes function would bake this process's address into it)."""
+
+    def codegen(context, builder, signature, args):
+        void_p = ir.IntType(8).as_pointer()
+        fn_type = ir.FunctionType(ir.VoidType(), [void_p, void_p])
+        fn = builder.inttoptr(args[0], fn_type.as_pointer())
+        builder.call(fn, [builder.inttoptr(args[1], void_p), builder.inttoptr(args[2], void_p)])
+        return context.get_dummy_value()
+
+    return types.void(types.int64, types.int64, types.int64), codegen
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def run_steps(steps, chunk, h, mj_step, model_ptr, data_ptr, fields, per_model, jb, jw, ib, iw, ad,
               at, mo, kind, states, params, tables, set_of, lin_p, lin_s, command, zr, zm, vr, column, count, k_t,
               c_t, radius, gap, force, a_rel, a_wheel, alive, error, error_x, scratch, log, log_u, record):
     """Up to ``steps`` physics steps of a shard's live cars; returns the steps taken.
 
     Returns early (fewer steps) when a live car has used up its chunk of road input, for the
-    caller to refill it. ``qpos`` ... ``mocap`` are per-model lists of the MuJoCo data
-    arrays; ``model_ptr`` and ``data_ptr`` the models' and datas' addresses.
+    caller to refill it. ``mj_step`` is the address of MuJoCo's C function, ``model_ptr`` and
+    ``data_ptr`` those of the shard's models and datas, ``fields[k]`` those of model ``k``'s
+    data arrays (``DATA_FIELDS``), read and written element by element.
 
     Hydraulic dampers: each car's state row ``states[c]`` with the parameters and passage
     tables of its parameter set ``set_of[c]`` (shared by the cars that have the same damper,
@@ -91,12 +137,12 @@ def run_steps(steps, chunk, h, model_ptr, data_ptr, qpos, qvel, qacc, ctrl, moca
             k = c // per_model
             j = c % per_model
             col = column[c]
-            q = qpos[k]
-            qd = qvel[k]
-            zb = q[jb[j]]
-            zw = q[jw[j]]
-            vb = qd[ib[j]]
-            vw = qd[iw[j]]
+            q = fields[k, FIELD_QPOS]
+            qd = fields[k, FIELD_QVEL]
+            zb = _load(q, jb[j])
+            zw = _load(q, jw[j])
+            vb = _load(qd, ib[j])
+            vw = _load(qd, iw[j])
             x = zb - zw
             v = vb - vw
             f = force[c]
@@ -120,8 +166,8 @@ def run_steps(steps, chunk, h, model_ptr, data_ptr, qpos, qvel, qacc, ctrl, moca
                     error[c] = ERR_DAMPER
                     error_x[c] = x_mid
                     continue
-            u_row = ctrl[k]
-            u_row[ad[j]] = -f
+            u_row = fields[k, FIELD_CTRL]
+            _store(u_row, ad[j], -f)
             compression = gap[c] + zr[col, c] - zw
             if compression > 0.0:
                 if compression >= radius[c]:
@@ -133,12 +179,12 @@ def run_steps(steps, chunk, h, model_ptr, data_ptr, qpos, qvel, qacc, ctrl, moca
                 damping = c_t[c] * (vr[col, c] - vw - half * a_wheel[c])
                 if damping < -spring:  # the tyre never pulls
                     damping = -spring
-                u_row[at[j]] = damping
+                _store(u_row, at[j], damping)
                 tyre = spring + damping
             else:
-                u_row[at[j]] = 0.0
+                _store(u_row, at[j], 0.0)
                 tyre = 0.0
-            mocap[k][mo[j], 2] = zm[col, c]
+            _store(fields[k, FIELD_MOCAP], 3 * mo[j] + 2, zm[col, c])
             force[c] = f
             row = scratch[c]
             row[0] = zb
@@ -150,16 +196,16 @@ def run_steps(steps, chunk, h, model_ptr, data_ptr, qpos, qvel, qacc, ctrl, moca
             row[8] = f
             row[9] = tyre
         for k in range(model_ptr.size):
-            mj_step(model_ptr[k], data_ptr[k])
+            _call_step(mj_step, model_ptr[k], data_ptr[k])
         # after: accelerations, the sample logged, the step counted
         for c in range(n):
             if not alive[c]:
                 continue
             k = c // per_model
             j = c % per_model
-            acc = qacc[k]
-            ab = acc[ib[j]]
-            aw = acc[iw[j]]
+            acc = fields[k, FIELD_QACC]
+            ab = _load(acc, ib[j])
+            aw = _load(acc, iw[j])
             a_rel[c] = ab - aw
             a_wheel[c] = aw
             row = scratch[c]

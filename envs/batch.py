@@ -26,7 +26,6 @@ from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
-from numba.typed import List
 
 from damper import LinearDamper
 from damper.models import QuasiStaticDamper, _Hydraulic
@@ -139,12 +138,14 @@ class _Shard:
         self.ad = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
         self.at = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
         self.mo = ids(mujoco.mjtObj.mjOBJ_BODY, "road", "body_mocapid")
-        # what the compiled loop reads: the models' and datas' addresses (for mj_step) and,
-        # per model, views of its data arrays (the MjData objects stay alive with the shard)
+        # what the compiled loop reads: the addresses of the models, the datas and, per model,
+        # of its data arrays (the MjData objects stay alive with the shard, their arrays in place)
         self.model_ptr = np.array([mm._address for mm in self.models], dtype=np.int64)
         self.data_ptr = np.array([d._address for d in self.datas], dtype=np.int64)
-        self.qpos, self.qvel, self.qacc = _views(self.datas, "qpos"), _views(self.datas, "qvel"), _views(self.datas, "qacc")
-        self.ctrl, self.mocap = _views(self.datas, "ctrl"), _views(self.datas, "mocap_pos")
+        self.fields = np.array([[getattr(d, f).ctypes.data for f in kern.DATA_FIELDS] for d in self.datas],
+                               dtype=np.int64)
+        self.qpos, self.qvel = [d.qpos for d in self.datas], [d.qvel for d in self.datas]
+        self.ctrl, self.mocap = [d.ctrl for d in self.datas], [d.mocap_pos for d in self.datas]
 
     def reset(self) -> None:
         for m, d in zip(self.models, self.datas):
@@ -153,13 +154,6 @@ class _Shard:
     def where(self, local: int) -> tuple[int, int]:
         """(model, slot) of a shard-local car index."""
         return divmod(int(local), self.per_model)
-
-
-def _views(datas: list, field: str) -> List:
-    out = List()
-    for d in datas:
-        out.append(getattr(d, field))
-    return out
 
 
 def copies(car: QuarterCar, n: int) -> list[QuarterCar]:
@@ -466,8 +460,7 @@ class BatchDrive:
             return arr[a:z] if arr.shape[0] == n else arr
 
         b = self.batch
-        args = (shard.model_ptr, shard.data_ptr, shard.qpos, shard.qvel, shard.qacc, shard.ctrl, shard.mocap,
-                shard.per_model, shard.jb, shard.jw, shard.ib, shard.iw, shard.ad, shard.at, shard.mo, self._kind,
+        args = (kern.MJ_STEP, shard.model_ptr, shard.data_ptr, shard.fields, shard.per_model, shard.jb, shard.jw, shard.ib, shard.iw, shard.ad, shard.at, shard.mo, self._kind,
                 rows(self._states), self._params, self._tables, self._set_of[a:z], rows(self._lin_p),
                 rows(self._lin_s), self._command[a:z], self._zr[:, a:z], self._zm[:, a:z], self._vr[:, a:z], column,
                 count, b.k_t[a:z], b.c_t[a:z], b.radius[a:z], b.gap[a:z], self.force[a:z], self.a_rel[a:z],
