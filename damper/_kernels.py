@@ -68,6 +68,12 @@ PASSAGE_SIZE = 10
 K_HOLES, DPT_HOLES, K_BLEED, DPT_BLEED, DP0, COMPLIANCE, MAX_LIFT, PERIMETER, PORT_AREA, CD_SQRT = range(10)
 P_SIZE = PASSAGE0 + 4 * PASSAGE_SIZE
 
+# ---- tables (damper.models.build_passage_tables) --------------------------------------
+# the four passages, each against its forward drop, and the two net characteristics
+NET_PISTON = 4  # Q_0(dp) - Q_1(-dp), R -> C, against p_R - p_C
+NET_BASE = 5  # Q_2(dp) - Q_3(-dp), C -> E, against p_C - p_E
+N_TABLES = 6
+
 # ---- state and readouts -------------------------------------------------------------
 S_NUR = 0  # oil content of R (volume at ambient pressure) [m^3]
 S_NUC = 1  # oil content of C [m^3]
@@ -75,29 +81,25 @@ S_X = 2  # position at the end of the last step [m]
 S_V = 3  # velocity at the end of the last step [m/s]
 S_U = 4  # semi-active opening (lagged command) [-]
 S_EDISS = 5  # energy dissipated since reset [J]
-S_IDX0 = 6  # table interval found last, for each of the 4 passages (search warm start)
-S_DNUR = 10  # last substep's change of S_NUR (Newton predictor) [m^3]
-S_DNUC = 11
-O_PR = 12  # pressures [Pa]
-O_PC = 13
-O_PE = 14
-O_Q0 = 15  # passage flows, forward direction, 4 entries [m^3/s]
-O_QSA = 19  # semi-active bypass flow R -> C [m^3/s]
-O_VOIDR = 20  # vapour-filled void volume of R [m^3]
-O_VOIDC = 21
-O_VG = 22  # gas volume [m^3]
-O_FORCE = 23  # rod force, tension positive [N]
-O_FFRIC = 24  # friction part of it [N]
-O_POWER = 25  # dissipated power [W]
-O_NEWTON = 26  # Newton iterations used in the last step
-O_SUBSTEPS = 27  # substeps used in the last step
-S_DPR = 28  # last substep's change of p_R (pressure predictor) [Pa]
-S_DPC = 29
-S_DSTAGE = 30  # pressure change of each stage of the last substep, (A, B, C) x (R, C) [Pa]
-S_DSTAGE_OLD = 36  # the same one substep earlier
-S_QS_GUESS = 42  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
-S_CORE = 45  # entries above are the state and readouts
-S_BACKUP = 45  # a copy of them taken at the start of each dynamic step (restored on a retry)
+S_IDX0 = 6  # table interval found last, for each of the N_TABLES tables (search warm start)
+S_LAG_H = 12  # substep length the two lag factors below were computed for [s]
+S_LAG = 13  # exp(-h / tau) and exp(-h / (2 tau)) of the valve lag, 2 entries [-]
+O_PR = 15  # pressures [Pa]
+O_PC = 16
+O_PE = 17
+O_VOIDR = 18  # vapour-filled void volume of R [m^3]
+O_VOIDC = 19
+O_VG = 20  # gas volume [m^3]
+O_FORCE = 21  # rod force, tension positive [N]
+O_FFRIC = 22  # friction part of it [N]
+O_POWER = 23  # dissipated power [W]
+O_NEWTON = 24  # flow-network evaluations used in the last step
+O_SUBSTEPS = 25  # substeps used in the last step
+S_DSTAGE = 26  # pressure change of stage A (one step of h) of the last substep, (R, C) [Pa]
+S_DSTAGE_OLD = 28  # the same one substep earlier
+S_QS_GUESS = 30  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
+S_CORE = 33  # entries above are the state and readouts
+S_BACKUP = 33  # a copy of them taken at the start of each dynamic step (restored on a retry)
 S_SIZE = 2 * S_CORE
 
 # Newton stops once its next update is below _TOL_P in pressure terms and applies that
@@ -179,7 +181,8 @@ def passage_flow_direct(dp, P, o):
 def passage_flow(dp, T, passage, S):
     """Tabulated passage characteristic Q(dp): cubic Hermite on exact values and slopes.
 
-    ``T[passage]`` holds rows (dp, Q, dQ/ddp from the left, from the right) of
+    ``T[passage]`` (a passage ``0 ... 3``, or the piston's or the base's net characteristic,
+    ``NET_PISTON``, ``NET_BASE``) holds rows (dp, Q, dQ/ddp from the left, from the right) of
     :func:`passage_flow_direct` on a grid that is geometric in ``|dp|`` (24 nodes per decade,
     1 mPa ... 1 GPa) with extra nodes exactly at the valve's cracking and lift-stop points,
     where the slope jumps, and a geometric refinement just above them, where a stiff open
@@ -269,13 +272,15 @@ def specific_volume(p, P):
 
 @kernel
 def network_flows(p_r, p_c, p_e, opening, P, T, S):
-    """Net flows R -> C and C -> E with their conductances; writes passage flows to ``S``.
+    """Net flows R -> C and C -> E with their conductances.
 
     The element laws give the volume flow at the upstream state. The chamber balances count
     oil content (volume at ambient pressure), so each flow is divided by the specific volume
     ``s(p)`` of its upstream chamber (the reserve's oil is taken as incompressible, s = 1);
     without this the compressed oil (s about 0.997 at 2 MPa) would make the damper's heat
-    differ from the work done on it by a few tenths of a percent.
+    differ from the work done on it by a few tenths of a percent. The piston's two passages
+    and the base's two are looked up as one net characteristic each (``NET_PISTON``,
+    ``NET_BASE``).
 
     Returns
     -------
@@ -284,21 +289,13 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S):
         dQ_CE/d(p_C - p_E) (neglecting ds/dp, relative size 2 dp / beta), and the volume
         flows Q_RC, Q_CE [m^3/s] whose products with the pressure drops are the heat rate.
     """
-    q0, g0 = passage_flow(p_r - p_c, T, 0, S)
-    q1, g1 = passage_flow(p_c - p_r, T, 1, S)
-    q2, g2 = passage_flow(p_c - p_e, T, 2, S)
-    q3, g3 = passage_flow(p_e - p_c, T, 3, S)
+    q_piston, g_piston = passage_flow(p_r - p_c, T, NET_PISTON, S)
+    q_ce, g_ce = passage_flow(p_c - p_e, T, NET_BASE, S)
     qsa, gsa = semi_active_flow(p_r - p_c, opening, P)
-    S[O_Q0] = q0
-    S[O_Q0 + 1] = q1
-    S[O_Q0 + 2] = q2
-    S[O_Q0 + 3] = q3
-    S[O_QSA] = qsa
-    q_rc = q0 - q1 + qsa
-    q_ce = q2 - q3
+    q_rc = q_piston + qsa
     s_rc = specific_volume(p_r if p_r >= p_c else p_c, P)
     s_ce = specific_volume(p_c, P) if p_c >= p_e else 1.0
-    return q_rc / s_rc, (g0 + g1 + gsa) / s_rc, q_ce / s_ce, (g2 + g3) / s_ce, q_rc, q_ce
+    return q_rc / s_rc, (g_piston + gsa) / s_rc, q_ce / s_ce, g_ce / s_ce, q_rc, q_ce
 
 
 @kernel
@@ -492,7 +489,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, opening):
 
 @kernel
 def _extrapolate(S, i):
-    """Next change of stage quantity ``i`` from its last two: ``2 d1 - d0``."""
+    """Next pressure change of stage A in chamber ``i`` (R 0, C 1) from its last two: ``2 d1 - d0``."""
     return 2.0 * S[S_DSTAGE + i] - S[S_DSTAGE_OLD + i]
 
 
@@ -507,8 +504,10 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     kink into the stroke, it overshoots by at most 4 % of the jump (two-stage SDIRK and BDF2,
     also second order and L-stable, reach -0.21: 20 % overshoot, found in a test with a
     velocity reversing at 1 m/s). It is one-step, so no history carries a kink forward. The
-    heat is extrapolated in the same way. Each Newton iteration starts from the contents
-    that continue the pressures linearly.
+    heat is extrapolated in the same way. Stage A's Newton iteration starts from the
+    contents that continue its pressures quadratically; the two half steps start from A's
+    solution (at their midway and at A's end), which is closer (measured on a class C road:
+    6.8 instead of 7.3 network evaluations per step).
     """
     nur_n = S[S_NUR]
     nuc_n = S[S_NUC]
@@ -518,9 +517,8 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     vc_end = P[P_VC0] + P[P_AP] * x_end
     vr_mid = P[P_VR0] - P[P_AR] * x_mid
     vc_mid = P[P_VC0] + P[P_AP] * x_mid
-    # each stage starts from the pressures that extrapolate its own changes of the last two
+    # A: one step of h, from the pressures that extrapolate A's changes of the last two
     # substeps quadratically (the stage solutions are smooth in time; error ~ h^3 d3p/dt3)
-    # A: one step of h
     start_r = _predict_content(nur_n, 0.0, pr_n, _extrapolate(S, 0), S[O_VOIDR], vr_end, P)
     start_c = _predict_content(nuc_n, 0.0, pc_n, _extrapolate(S, 1), S[O_VOIDC], vc_end, P)
     ok, nur_a, nuc_a, pr_a, pc_a, pe_a, _a1, _a2, _a3, qrc_a, qce_a, ev_a = _stage(
@@ -530,16 +528,18 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     friction_a = P[P_FC] * math.tanh(v_end / P[P_VS])
     power_a = qrc_a * (pr_a - pc_a) + qce_a * (pc_a - pe_a) + friction_a * v_end
     # B: two steps of h/2
-    start_r = _predict_content(nur_n, 0.0, pr_n, _extrapolate(S, 2), S[O_VOIDR], vr_mid, P)
-    start_c = _predict_content(nuc_n, 0.0, pc_n, _extrapolate(S, 3), S[O_VOIDC], vc_mid, P)
+    # B's first half step ends midway: start from the pressures midway between n and A
+    start_r = _predict_content(nur_n, 0.5 * (nur_a - nur_n), pr_n, 0.5 * (pr_a - pr_n), S[O_VOIDR], vr_mid, P)
+    start_c = _predict_content(nuc_n, 0.5 * (nuc_a - nuc_n), pc_n, 0.5 * (pc_a - pc_n), S[O_VOIDC], vc_mid, P)
     ok, nur_b, nuc_b, pr_b, pc_b, pe_b, void_rb, void_cb, _b3, qrc_b, qce_b, ev_b = _stage(
         S, P, T, x_mid, 0.5 * h, nur_n, nuc_n, start_r, start_c, opening_mid)
     if not ok:
         return False
     friction_b = P[P_FC] * math.tanh(v_mid / P[P_VS])
     power_b = qrc_b * (pr_b - pc_b) + qce_b * (pc_b - pe_b) + friction_b * v_mid
-    start_r = _predict_content(nur_b, 0.0, pr_b, _extrapolate(S, 4), void_rb, vr_end, P)
-    start_c = _predict_content(nuc_b, 0.0, pc_b, _extrapolate(S, 5), void_cb, vc_end, P)
+    # and the second at A's end, where A's solution differs from its own by the O(h^2) correction
+    start_r = nur_a
+    start_c = nuc_a
     ok, nur_c, nuc_c, pr_c, pc_c, pe_c, _c1, _c2, _c3, qrc_c, qce_c, ev_c = _stage(
         S, P, T, x_end, 0.5 * h, nur_b, nuc_b, start_r, start_c, opening_end)
     if not ok:
@@ -554,14 +554,10 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
     force, friction = rod_force(pr, pc, v_end, P)
     power = 2.0 * power_c - power_a
-    for i in range(6):
-        S[S_DSTAGE_OLD + i] = S[S_DSTAGE + i]
+    S[S_DSTAGE_OLD] = S[S_DSTAGE]
+    S[S_DSTAGE_OLD + 1] = S[S_DSTAGE + 1]
     S[S_DSTAGE] = pr_a - pr_n
     S[S_DSTAGE + 1] = pc_a - pc_n
-    S[S_DSTAGE + 2] = pr_b - pr_n
-    S[S_DSTAGE + 3] = pc_b - pc_n
-    S[S_DSTAGE + 4] = pr_c - pr_b
-    S[S_DSTAGE + 5] = pc_c - pc_b
     S[S_NUR] = nur
     S[S_NUC] = nuc
     S[S_EDISS] += h * (power_b + power_c) - h * power_a
@@ -602,8 +598,12 @@ def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
     n = max(1, int(math.ceil(dt / max_substep - 1e-9)))
     for _attempt in range(9):
         h = dt / n
-        decay = math.exp(-h / P[P_SA_TAU])
-        decay_mid = math.exp(-0.5 * h / P[P_SA_TAU])
+        if h != S[S_LAG_H]:  # the host step rarely changes: keep the two exponentials
+            S[S_LAG_H] = h
+            S[S_LAG] = math.exp(-h / P[P_SA_TAU])
+            S[S_LAG + 1] = math.exp(-0.5 * h / P[P_SA_TAU])
+        decay = S[S_LAG]
+        decay_mid = S[S_LAG + 1]
         ok = True
         S[O_NEWTON] = 0.0
         for k in range(n):
@@ -634,13 +634,10 @@ def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
 def _branch(which, dp, opening, T, P, S):
     """Net flow of the piston (which=0, R -> C vs p_R - p_C) or base (which=1, C -> E)."""
     if which == 0:
-        q0, g0 = passage_flow(dp, T, 0, S)
-        q1, g1 = passage_flow(-dp, T, 1, S)
+        q, g = passage_flow(dp, T, NET_PISTON, S)
         qs, gs = semi_active_flow(dp, opening, P)
-        return q0 - q1 + qs, g0 + g1 + gs
-    q2, g2 = passage_flow(dp, T, 2, S)
-    q3, g3 = passage_flow(-dp, T, 3, S)
-    return q2 - q3, g2 + g3
+        return q + qs, g + gs
+    return passage_flow(dp, T, NET_BASE, S)
 
 
 @kernel
@@ -768,7 +765,7 @@ def _views(buf):
     t0 = S_SIZE + P_SIZE
     P = buf[p0:t0]
     n = int(P[P_TABLE_N])
-    return buf[:p0], P, buf[t0:t0 + 16 * n].reshape((4, 4, n))
+    return buf[:p0], P, buf[t0:t0 + N_TABLES * 4 * n].reshape((N_TABLES, 4, n))
 
 
 @kernel

@@ -152,16 +152,17 @@ TABLE_TOLERANCE = 5e-7
 interval's midpoint against the exact solve)."""
 
 
-def _passage_rows(grid: np.ndarray, kinks: set, P: np.ndarray, o: int) -> np.ndarray:
-    """Exact (dp, Q, slope from the left, slope from the right) at the grid nodes."""
+def _passage_rows(grid: np.ndarray, kinks: set, flow) -> np.ndarray:
+    """Exact (dp, Q, slope from the left, slope from the right) at the grid nodes;
+    ``flow(dp)`` gives the exact (Q, dQ/ddp)."""
     rows = np.empty((4, grid.size))
     for j, dp in enumerate(grid):
-        q, g, _ = k.passage_flow_direct(dp, P, o)
+        q, g = flow(dp)
         rows[:, j] = dp, q, g, g
         if dp in kinks:
             eps = 1e-10 * abs(dp)
-            rows[2, j] = k.passage_flow_direct(dp - eps, P, o)[1]
-            rows[3, j] = k.passage_flow_direct(dp + eps, P, o)[1]
+            rows[2, j] = flow(dp - eps)[1]
+            rows[3, j] = flow(dp + eps)[1]
     return rows
 
 
@@ -171,57 +172,88 @@ def _hermite_midpoints(rows: np.ndarray) -> np.ndarray:
     return 0.5 * (rows[1, :-1] + rows[1, 1:]) + 0.125 * width * (rows[3, :-1] - rows[2, 1:])
 
 
-def build_passage_tables(P: np.ndarray) -> np.ndarray:
-    """Tabulate the four passage characteristics for :func:`damper._kernels.passage_flow`.
+def _refined_table(kinks: list[float], flow) -> tuple[np.ndarray, set]:
+    """Rows of one characteristic ``flow(dp) -> (Q, dQ/ddp)`` with slope jumps at ``kinks``,
+    and the kinks kept (those inside the table's range).
 
-    The grid is geometric in ``|dp|`` with nodes on the valve kinks and a refinement just
-    above them; then every interval whose midpoint interpolation differs from the exact
-    solve by more than :data:`TABLE_TOLERANCE` (relative) is split, until none does (at most
-    8 passes), so the accuracy holds for any parameter set, not only the preset.
-
-    Returns
-    -------
-    ndarray, shape (4, 4, n)
-        For each passage the rows dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right.
+    The grid is geometric in ``|dp|`` with nodes on the kinks and a refinement just above
+    them (just below, for a kink at a negative drop); then every interval whose midpoint
+    interpolation differs from the exact value by more than :data:`TABLE_TOLERANCE`
+    (relative) is split, until none does (at most 8 passes).
     """
     lo, hi = TABLE_DECADES
     magnitudes = np.logspace(lo, hi, (hi - lo) * TABLE_PER_DECADE + 1)
     base = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
-    tables = []
-    for i in range(4):
+    kinks = [x for x in kinks if magnitudes[0] < abs(x) < magnitudes[-1]]
+    # beyond a kink the curve bends sharply (a stiff open valve meets the holes' square law):
+    # nodes at kink * (1 + 10^-4 ... 10^0.5), 16 per decade of the offset
+    refine = [x * (1.0 + np.logspace(-4, 0.5, 73)) for x in kinks]
+    grid = np.unique(np.concatenate([base, kinks, *refine]))
+    # drop nodes closer than 1e-9 relative to a kink (zero-width intervals)
+    keep = np.ones(grid.size, bool)
+    for x in kinks:
+        near = np.abs(grid - x) < 1e-9 * abs(x)
+        near[np.argmin(np.abs(grid - x))] = False
+        keep &= ~near
+    grid = grid[keep]
+    kink_set = set(kinks)
+    rows = _passage_rows(grid, kink_set, flow)
+    for _ in range(8):
+        mids = 0.5 * (rows[0, :-1] + rows[0, 1:])
+        exact = np.array([flow(dp)[0] for dp in mids])
+        bad = np.abs(_hermite_midpoints(rows) - exact) > TABLE_TOLERANCE * np.abs(exact) + 1e-18
+        if not bad.any():
+            break
+        rows = np.concatenate([rows, _passage_rows(mids[bad], kink_set, flow)], axis=1)
+        rows = rows[:, np.argsort(rows[0], kind="stable")]
+    return rows, kink_set
+
+
+def build_passage_tables(P: np.ndarray) -> np.ndarray:
+    """Tabulate the passage characteristics for :func:`damper._kernels.passage_flow`.
+
+    Six tables: the four passages (``0 ... 3``, each against its own forward drop) and the
+    two net characteristics the hot path evaluates, so that it looks up two tables instead of
+    four: the piston's ``Q_0(dp) - Q_1(-dp)`` R -> C against ``p_R - p_C``
+    (:data:`damper._kernels.NET_PISTON`) and the base's ``Q_2(dp) - Q_3(-dp)`` C -> E against
+    ``p_C - p_E`` (:data:`damper._kernels.NET_BASE`); each on the nodes and kinks of both of
+    its passages and refined on its own (:func:`_refined_table`).
+
+    Returns
+    -------
+    ndarray, shape (6, 4, n)
+        For each table the rows dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right.
+    """
+    def single(i):
         o = k.PASSAGE0 + i * k.PASSAGE_SIZE
-        kinks = [x for x in _valve_kinks(P, o) if magnitudes[0] < x < magnitudes[-1]]
-        # just above a kink the curve bends sharply (a stiff open valve meets the holes
-        # square law): nodes at kink * (1 + 10^-4 ... 10^0.5), 16 per decade of the offset
-        refine = [x * (1.0 + np.logspace(-4, 0.5, 73)) for x in kinks]
-        grid = np.unique(np.concatenate([base, kinks, *refine]))
-        # drop nodes closer than 1e-9 relative to a kink (zero-width intervals)
-        keep = np.ones(grid.size, bool)
-        for x in kinks:
-            near = np.abs(grid - x) < 1e-9 * abs(x)
-            near[np.argmin(np.abs(grid - x))] = False
-            keep &= ~near
-        grid = grid[keep]
-        kink_set = set(kinks)
-        rows = _passage_rows(grid, kink_set, P, o)
-        for _ in range(8):
-            mids = 0.5 * (rows[0, :-1] + rows[0, 1:])
-            exact = np.array([k.passage_flow_direct(dp, P, o)[0] for dp in mids])
-            bad = np.abs(_hermite_midpoints(rows) - exact) > TABLE_TOLERANCE * np.abs(exact) + 1e-18
-            if not bad.any():
-                break
-            rows = np.concatenate([rows, _passage_rows(mids[bad], kink_set, P, o)], axis=1)
-            rows = rows[:, np.argsort(rows[0], kind="stable")]
-        tables.append(rows)
-    n = max(t.shape[1] for t in tables)
-    T = np.empty((4, 4, n))
-    for i, rows in enumerate(tables):
-        o = k.PASSAGE0 + i * k.PASSAGE_SIZE
-        while rows.shape[1] < n:  # pad with the midpoint of the widest positive interval
-            pos = rows[0] > 0
-            x = rows[0, pos]
-            j = int(np.argmax(x[1:] / x[:-1]))
-            rows = np.concatenate([rows, _passage_rows(np.array([math.sqrt(x[j] * x[j + 1])]), set(), P, o)], axis=1)
+        return lambda dp: k.passage_flow_direct(dp, P, o)[:2]
+
+    def net(forward, backward):
+        f, b = single(forward), single(backward)
+
+        def flow(dp):
+            qf, gf = f(dp)
+            qb, gb = b(-dp)
+            return qf - qb, gf + gb
+
+        return flow
+
+    flows = [single(i) for i in range(4)] + [net(0, 1), net(2, 3)]
+    kinks = [_valve_kinks(P, k.PASSAGE0 + i * k.PASSAGE_SIZE) for i in range(4)]
+    kinks += [kinks[0] + [-x for x in kinks[1]], kinks[2] + [-x for x in kinks[3]]]
+    tables = [_refined_table(kk, flow) for kk, flow in zip(kinks, flows)]
+    n = max(rows.shape[1] for rows, _ in tables)
+    T = np.empty((len(tables), 4, n))
+    for i, ((rows, kink_set), flow) in enumerate(zip(tables, flows)):
+        if rows.shape[1] < n:  # pad: split the widest positive interval (in ratio), again and again
+            nodes = list(rows[0, rows[0] > 0])
+            extra = []
+            while len(extra) < n - rows.shape[1]:
+                x = np.array(nodes)
+                j = int(np.argmax(x[1:] / x[:-1]))
+                nodes.insert(j + 1, math.sqrt(x[j] * x[j + 1]))
+                extra.append(nodes[j + 1])
+            rows = np.concatenate([rows, _passage_rows(np.array(extra), kink_set, flow)], axis=1)
             rows = rows[:, np.argsort(rows[0], kind="stable")]
         T[i] = rows
     return T
@@ -384,7 +416,7 @@ class _Hydraulic(Damper):
         n = int(self._buf[k.S_SIZE + k.P_TABLE_N])
         self._S = self._buf[:k.S_SIZE]
         self._P = self._buf[k.S_SIZE:k.S_SIZE + k.P_SIZE]
-        self._T = self._buf[k.S_SIZE + k.P_SIZE:].reshape(4, 4, n)
+        self._T = self._buf[k.S_SIZE + k.P_SIZE:].reshape(k.N_TABLES, 4, n)
 
     def copy(self) -> "_Hydraulic":
         """An independent copy with the same state (parameters are immutable and shared)."""

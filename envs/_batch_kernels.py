@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import ctypes
 import glob
+import hashlib
 import os
+from pathlib import Path
 
 # the kernels alternate with MuJoCo's own thread pool every physics step: OpenMP threads
 # that spin-wait after a parallel loop would take the cores MuJoCo needs (measured: 25-50 %
@@ -24,6 +26,8 @@ from llvmlite import ir  # noqa: E402
 from numba import njit, types  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
 
+import damper._kernels as _damper_kernels  # noqa: E402
+import damper.elements as _damper_elements  # noqa: E402
 from damper._kernels import P_MAX_SUBSTEP, P_TABLE_N, dynamic_step, kernel, quasi_static_step  # noqa: E402
 
 KIND_DYNAMIC, KIND_QUASI_STATIC, KIND_LINEAR = 0, 1, 2
@@ -109,113 +113,136 @@ def _call_step(typingctx, function, model, data):
     return types.void(types.int64, types.int64, types.int64), codegen
 
 
-@njit(cache=True, nogil=True, _nrt=False)
-def run_steps(steps, chunk, h, mj_step, model_ptr, data_ptr, fields, per_model, jb, jw, ib, iw, ad,
-              at, mo, kind, states, params, tables, set_of, lin_p, lin_s, command, zr, zm, vr, column, count, k_t,
-              c_t, radius, gap, force, a_rel, a_wheel, alive, error, error_x, scratch, log, log_u, record):
-    """Up to ``steps`` physics steps of a shard's live cars; returns the steps taken.
+def _source_fingerprint(*modules) -> int:
+    """A number that changes whenever the source of one of ``modules`` changes."""
+    digest = hashlib.sha256()
+    for module in modules:
+        digest.update(Path(module.__file__).read_bytes())
+    return int.from_bytes(digest.digest()[:7], "little")
 
-    Returns early (fewer steps) when a live car has used up its chunk of road input, for the
-    caller to refill it. ``mj_step`` is the address of MuJoCo's C function, ``model_ptr`` and
-    ``data_ptr`` those of the shard's models and datas, ``fields[k]`` those of model ``k``'s
-    data arrays (``DATA_FIELDS``), read and written element by element.
 
-    Hydraulic dampers: each car's state row ``states[c]`` with the parameters and passage
-    tables of its parameter set ``set_of[c]`` (shared by the cars that have the same damper,
-    so a large homogeneous batch keeps one set of tables in cache).
+def _define_run_steps(dependencies: int):
+    """The loop, compiled with the damper kernels inlined into it and cached on disk.
+
+    numba's cache key holds the loop's own file but not the files of the functions it
+    inlines; ``dependencies``, a fingerprint of the damper kernels' sources, is held by the
+    loop as a closure variable, whose value the key does hold, so an edited kernel is never
+    run from a stale cache.
     """
-    half = 0.5 * h
-    n = alive.size
-    for step in range(steps):
-        for c in range(n):
-            if alive[c] and column[c] >= chunk:
-                return step
-        # before mj_step: each car's damper at mid-step, its actuators and its road
-        for c in range(n):
-            if not alive[c]:
-                continue
-            k = c // per_model
-            j = c % per_model
-            col = column[c]
-            q = fields[k, FIELD_QPOS]
-            qd = fields[k, FIELD_QVEL]
-            zb = _load(q, jb[j])
-            zw = _load(q, jw[j])
-            vb = _load(qd, ib[j])
-            vw = _load(qd, iw[j])
-            x = zb - zw
-            v = vb - vw
-            f = force[c]
-            u = command[c]
-            if count[c] > 0:
-                # the force is held over the step: the damper sampled at the step's middle
-                v_mid = v + half * a_rel[c]
-                x_mid = x + half * v_mid
-                if kind != KIND_LINEAR:
-                    s = set_of[c]
-                    P = params[s]
-                    T = tables[s, :, :, :int(P[P_TABLE_N])]
-                    if kind == KIND_DYNAMIC:
-                        f = dynamic_step(states[c], P, T, x_mid, v_mid, h, u, P[P_MAX_SUBSTEP])
+
+    @njit(cache=True, nogil=True, _nrt=False)
+    def run_steps(steps, chunk, h, mj_step, model_ptr, data_ptr, fields, per_model, jb, jw, ib, iw, ad,
+                  at, mo, kind, states, params, tables, set_of, lin_p, lin_s, command, zr, zm, vr, column, count, k_t,
+                  c_t, radius, gap, force, a_rel, a_wheel, alive, error, error_x, scratch, log, log_u, record):
+        """Up to ``steps`` physics steps of a shard's live cars; returns the steps taken.
+
+        Returns early (fewer steps) when a live car has used up its chunk of road input, for the
+        caller to refill it. ``mj_step`` is the address of MuJoCo's C function, ``model_ptr`` and
+        ``data_ptr`` those of the shard's models and datas, ``fields[k]`` those of model ``k``'s
+        data arrays (``DATA_FIELDS``), read and written element by element.
+
+        Hydraulic dampers: each car's state row ``states[c]`` with the parameters and passage
+        tables of its parameter set ``set_of[c]`` (shared by the cars that have the same damper,
+        so a large homogeneous batch keeps one set of tables in cache).
+        """
+        if dependencies < 0:  # never: only puts the fingerprint into the cache key
+            return -1
+        half = 0.5 * h
+        n = alive.size
+        for step in range(steps):
+            for c in range(n):
+                if alive[c] and column[c] >= chunk:
+                    return step
+            # before mj_step: each car's damper at mid-step, its actuators and its road
+            for c in range(n):
+                if not alive[c]:
+                    continue
+                k = c // per_model
+                j = c % per_model
+                col = column[c]
+                q = fields[k, FIELD_QPOS]
+                qd = fields[k, FIELD_QVEL]
+                zb = _load(q, jb[j])
+                zw = _load(q, jw[j])
+                vb = _load(qd, ib[j])
+                vw = _load(qd, iw[j])
+                x = zb - zw
+                v = vb - vw
+                f = force[c]
+                u = command[c]
+                if count[c] > 0:
+                    # the force is held over the step: the damper sampled at the step's middle
+                    v_mid = v + half * a_rel[c]
+                    x_mid = x + half * v_mid
+                    if kind != KIND_LINEAR:
+                        s = set_of[c]
+                        P = params[s]
+                        T = tables[s, :, :, :int(P[P_TABLE_N])]
+                        if kind == KIND_DYNAMIC:
+                            f = dynamic_step(states[c], P, T, x_mid, v_mid, h, u, P[P_MAX_SUBSTEP])
+                        else:
+                            f = quasi_static_step(states[c], P, T, x_mid, v_mid, h, u)
                     else:
-                        f = quasi_static_step(states[c], P, T, x_mid, v_mid, h, u)
+                        f = linear_step(lin_p[c], lin_s[c], v_mid, h, u)
+                    if f != f:
+                        alive[c] = False
+                        error[c] = ERR_DAMPER
+                        error_x[c] = x_mid
+                        continue
+                u_row = fields[k, FIELD_CTRL]
+                _store(u_row, ad[j], -f)
+                compression = gap[c] + zr[col, c] - zw
+                if compression > 0.0:
+                    if compression >= radius[c]:
+                        alive[c] = False
+                        error[c] = ERR_TYRE
+                        error_x[c] = compression
+                        continue
+                    spring = k_t[c] * compression
+                    damping = c_t[c] * (vr[col, c] - vw - half * a_wheel[c])
+                    if damping < -spring:  # the tyre never pulls
+                        damping = -spring
+                    _store(u_row, at[j], damping)
+                    tyre = spring + damping
                 else:
-                    f = linear_step(lin_p[c], lin_s[c], v_mid, h, u)
-                if f != f:
-                    alive[c] = False
-                    error[c] = ERR_DAMPER
-                    error_x[c] = x_mid
+                    _store(u_row, at[j], 0.0)
+                    tyre = 0.0
+                _store(fields[k, FIELD_MOCAP], 3 * mo[j] + 2, zm[col, c])
+                force[c] = f
+                row = scratch[c]
+                row[0] = zb
+                row[1] = zw
+                row[2] = vb
+                row[3] = vw
+                row[6] = x
+                row[7] = v
+                row[8] = f
+                row[9] = tyre
+            for k in range(model_ptr.size):
+                _call_step(mj_step, model_ptr[k], data_ptr[k])
+            # after: accelerations, the sample logged, the step counted
+            for c in range(n):
+                if not alive[c]:
                     continue
-            u_row = fields[k, FIELD_CTRL]
-            _store(u_row, ad[j], -f)
-            compression = gap[c] + zr[col, c] - zw
-            if compression > 0.0:
-                if compression >= radius[c]:
-                    alive[c] = False
-                    error[c] = ERR_TYRE
-                    error_x[c] = compression
-                    continue
-                spring = k_t[c] * compression
-                damping = c_t[c] * (vr[col, c] - vw - half * a_wheel[c])
-                if damping < -spring:  # the tyre never pulls
-                    damping = -spring
-                _store(u_row, at[j], damping)
-                tyre = spring + damping
-            else:
-                _store(u_row, at[j], 0.0)
-                tyre = 0.0
-            _store(fields[k, FIELD_MOCAP], 3 * mo[j] + 2, zm[col, c])
-            force[c] = f
-            row = scratch[c]
-            row[0] = zb
-            row[1] = zw
-            row[2] = vb
-            row[3] = vw
-            row[6] = x
-            row[7] = v
-            row[8] = f
-            row[9] = tyre
-        for k in range(model_ptr.size):
-            _call_step(mj_step, model_ptr[k], data_ptr[k])
-        # after: accelerations, the sample logged, the step counted
-        for c in range(n):
-            if not alive[c]:
-                continue
-            k = c // per_model
-            j = c % per_model
-            acc = fields[k, FIELD_QACC]
-            ab = _load(acc, ib[j])
-            aw = _load(acc, iw[j])
-            a_rel[c] = ab - aw
-            a_wheel[c] = aw
-            row = scratch[c]
-            row[4] = ab
-            row[5] = aw
-            if record:
-                out = log[c, count[c]]
-                for i in range(WIDTH):
-                    out[i] = row[i]
-                log_u[c, count[c]] = command[c]
-            count[c] += 1
-            column[c] += 1
-    return steps
+                k = c // per_model
+                j = c % per_model
+                acc = fields[k, FIELD_QACC]
+                ab = _load(acc, ib[j])
+                aw = _load(acc, iw[j])
+                a_rel[c] = ab - aw
+                a_wheel[c] = aw
+                row = scratch[c]
+                row[4] = ab
+                row[5] = aw
+                if record:
+                    out = log[c, count[c]]
+                    for i in range(WIDTH):
+                        out[i] = row[i]
+                    log_u[c, count[c]] = command[c]
+                count[c] += 1
+                column[c] += 1
+        return steps
+    return run_steps
+
+
+run_steps = _define_run_steps(_source_fingerprint(_damper_kernels, _damper_elements))

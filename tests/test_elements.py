@@ -144,6 +144,19 @@ def test_passage_tables_match_direct_solution(params, soft):
             exact = k.passage_flow_direct(dp, d._P, o)[0]
             table = k.passage_flow(dp, d._T, i, S)[0]
             assert table == pytest.approx(exact, rel=1e-6, abs=1e-15), (name, dp)
+    # the hot path's net characteristics: both passages of the piston (R -> C against
+    # p_R - p_C) and of the base (C -> E against p_C - p_E). Forward and reverse flows add
+    # (they have the same sign for either drop), so the same relative tolerance holds.
+    for net, forward, backward in ((k.NET_PISTON, 0, 1), (k.NET_BASE, 2, 3)):
+        of, ob = (k.PASSAGE0 + i * k.PASSAGE_SIZE for i in (forward, backward))
+        for dp in np.concatenate([10 ** rng.uniform(-2, 8.5, 300), -(10 ** rng.uniform(-2, 8.5, 300))]):
+            qf, gf, _ = k.passage_flow_direct(dp, d._P, of)
+            qb, gb, _ = k.passage_flow_direct(-dp, d._P, ob)
+            q, g = k.passage_flow(dp, d._T, net, S)
+            assert q == pytest.approx(qf - qb, rel=1e-6, abs=1e-15), (net, dp)
+            # the slope of a cubic Hermite is one order less accurate than its value (measured
+            # 2.4e-5 worst in 6000 draws); Newton only needs it roughly
+            assert g == pytest.approx(gf + gb, rel=1e-4, abs=1e-18), (net, dp)
 
 
 def test_passage_node_satisfies_continuity(params):
