@@ -36,6 +36,10 @@ from .elements import disc_valve_flow, orifice_flow
 # count, measured as 20-40 % of a dynamic step (and a cache line that two threads stepping
 # cars of one batch would fight over).
 kernel = njit(cache=True, _nrt=False)
+# the flow network's pieces, evaluated ~7 times per step, are inlined by numba itself: as
+# calls (LLVM left most of them so) each passed its arrays as structs on the stack and
+# returned its tuple through memory, ~20 % of a dynamic step
+hot = njit(cache=True, _nrt=False, inline="always")
 
 # ---- packed parameters --------------------------------------------------------------
 P_RHO = 0  # oil density [kg/m^3]
@@ -177,7 +181,7 @@ def passage_flow_direct(dp, P, o):
     return qs, g_series, y
 
 
-@kernel
+@hot
 def passage_flow(dp, T, passage, S):
     """Tabulated passage characteristic Q(dp): cubic Hermite on exact values and slopes.
 
@@ -254,7 +258,7 @@ def passage_flow(dp, T, passage, S):
     return q, max(dq, 0.0)
 
 
-@kernel
+@hot
 def semi_active_flow(dp, opening, P):
     """Semi-active bypass orifice R -> C at lagged ``opening`` in [0, 1], law (1)."""
     if opening <= 0.0:
@@ -263,14 +267,14 @@ def semi_active_flow(dp, opening, P):
     return orifice_flow(dp, opening * P[P_SA_K], P[P_SA_DPT] / max(opening, 1e-3))
 
 
-@kernel
+@hot
 def specific_volume(p, P):
     """s(p) of :func:`oil_pressure`: volume at ``p`` per volume at ambient pressure [-]."""
     air = P[P_AIR]
     return (1.0 - air) * (1.0 - (p - P[P_PATM]) / P[P_BETA]) + air * P[P_PATM] / p
 
 
-@kernel
+@hot
 def network_flows(p_r, p_c, p_e, opening, P, T, S):
     """Net flows R -> C and C -> E with their conductances.
 
@@ -298,7 +302,7 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S):
     return q_rc / s_rc, (g_piston + gsa) / s_rc, q_ce / s_ce, g_ce / s_ce, q_rc, q_ce
 
 
-@kernel
+@hot
 def oil_pressure(content, volume, P):
     """Chamber pressure from its oil content; entrained air and a vapour floor.
 
@@ -341,7 +345,7 @@ def oil_pressure(content, volume, P):
     return p, -(volume / content) / (content * ds), 0.0
 
 
-@kernel
+@hot
 def gas_pressure(reserve_oil, P):
     """Polytropic gas spring of the reserve, ``p = p_g0 (V_g0 / V_g)^n``; reserve oil taken
     as incompressible (its air-free stiffness is 1e3 times the gas's).
@@ -395,7 +399,7 @@ def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
     return volume / specific_volume(predicted, P)
 
 
-@kernel
+@hot
 def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
     """Residuals ``nu - nu0 + h Q_out(nu)`` of an implicit stage, the pieces of their
     Jacobian and the volume flows Q_RC, Q_CE (for the heat rate)."""

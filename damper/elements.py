@@ -59,7 +59,8 @@ def orifice_transition_pressure(
     return 0.5 * density * (critical_reynolds * kinematic_viscosity / (discharge_coefficient * hydraulic_diameter)) ** 2
 
 
-@njit(cache=True, fastmath=False)
+# inlined where it is called (the semi-active orifice is in the damper's hot path)
+@njit(cache=True, fastmath=False, inline="always")
 def orifice_flow(dp, conductance, dp_transition):
     """Orifice or hole, law (1), regularised near zero pressure drop.
 
