@@ -39,8 +39,8 @@ GRAVITY = 9.81
 """Gravitational acceleration [m/s^2] (the model's option)."""
 
 SUSPENSION_LENGTH = 0.4
-"""Hub-to-body-mount distance at the design (static) position [m]; only a reference length
-for the tendons, no physics depends on it."""
+"""Hub-to-body-mount distance at the design (static) position [m]; it places the bodies, no
+physics depends on it (the suspension's tendons measure the extension from this position)."""
 
 _FAR = 100.0  # [m] the open end of a dead band
 
@@ -227,13 +227,14 @@ def build_spec(vehicle: VehicleParameters, damper_static_force: float = 0.0) -> 
         tendon.stiffness = [rate, 0.0, 0.0]
         tendon.springlength = list(lengths)
 
-    L0 = SUSPENSION_LENGTH
+    # the suspension's fixed tendons measure its extension from the design position
     s, stops = vehicle.suspension, vehicle.bump_stops
-    spring("suspension", s.spring_rate, (layout.suspension_free_length, layout.suspension_free_length))
+    free = layout.suspension_free_length - SUSPENSION_LENGTH
+    spring("suspension", s.spring_rate, (free, free))
     spring("tyre", vehicle.tyre.rate, (vehicle.tyre.radius, _FAR))
-    spring("compression_stop", stops.rate, (L0 - s.compression_travel, _FAR))
+    spring("compression_stop", stops.rate, (-s.compression_travel, _FAR))
     spring("compression_stop_progressive", stops.progressive_rate,
-           (L0 - s.compression_travel - stops.progressive_after, _FAR))
-    spring("rebound_stop", stops.rate, (0.0, L0 + s.rebound_travel))
-    spring("rebound_stop_progressive", stops.progressive_rate, (0.0, L0 + s.rebound_travel + stops.progressive_after))
+           (-s.compression_travel - stops.progressive_after, _FAR))
+    spring("rebound_stop", stops.rate, (-_FAR, s.rebound_travel))
+    spring("rebound_stop_progressive", stops.progressive_rate, (-_FAR, s.rebound_travel + stops.progressive_after))
     return spec

@@ -3,11 +3,14 @@
   road that moves kinematically (a mocap body). SI units. Every element is named.
 
   Forces (all along the vertical):
-  * suspension   linear spring between body and wheel (tendon spring);
-  * tyre         linear spring between road and wheel hub that can only push: a tendon spring
-                 with a dead band above the free radius, so it is zero once the wheel lifts;
+  * suspension   linear spring between body and wheel: a fixed tendon whose length is the
+                 suspension's extension from the design position (body_z - wheel_z), with
+                 the spring's free extension as its spring length;
+  * tyre         linear spring between road and wheel hub that can only push: a spatial
+                 tendon spring with a dead band above the free radius, so it is zero once the
+                 wheel lifts;
   * bump stops   compression and rebound stops at the travel limits, two stages each
-                 (progressive), as dead-band tendon springs on the suspension path;
+                 (progressive), as dead-band springs on the suspension's fixed tendon;
   * damper       ONE actuator on the suspension tendon: the simulator sets its control to
                  minus the damper's rod force each physics step (a tendon actuator pushes the
                  tendon's ends apart for a positive control; the damper's force is tension
@@ -59,30 +62,33 @@
   </worldbody>
 
   <tendon>
-    <spatial name="suspension" stiffness="18000" springlength="0.56895" width="0.01" rgba="0.8 0.6 0.1 1">
-      <site site="wheel_hub"/>
-      <site site="body_mount"/>
-    </spatial>
+    <!-- fixed tendons: length = body_z - wheel_z, the suspension's extension from the design
+         position (exact for vertical slide joints, and cheaper for MuJoCo than a spatial
+         tendon between two sites: 1.4 instead of 1.8 us per car and step) -->
+    <fixed name="suspension" stiffness="18000" springlength="0.16895">
+      <joint joint="body_z" coef="1"/>
+      <joint joint="wheel_z" coef="-1"/>
+    </fixed>
     <spatial name="tyre" stiffness="200000" springlength="0.316 100" width="0.005">
       <site site="road_contact"/>
       <site site="wheel_hub"/>
     </spatial>
-    <spatial name="compression_stop" stiffness="50000" springlength="0.34 100">
-      <site site="wheel_hub"/>
-      <site site="body_mount"/>
-    </spatial>
-    <spatial name="compression_stop_progressive" stiffness="3000000" springlength="0.33 100">
-      <site site="wheel_hub"/>
-      <site site="body_mount"/>
-    </spatial>
-    <spatial name="rebound_stop" stiffness="50000" springlength="0 0.455">
-      <site site="wheel_hub"/>
-      <site site="body_mount"/>
-    </spatial>
-    <spatial name="rebound_stop_progressive" stiffness="3000000" springlength="0 0.465">
-      <site site="wheel_hub"/>
-      <site site="body_mount"/>
-    </spatial>
+    <fixed name="compression_stop" stiffness="50000" springlength="-0.06 100">
+      <joint joint="body_z" coef="1"/>
+      <joint joint="wheel_z" coef="-1"/>
+    </fixed>
+    <fixed name="compression_stop_progressive" stiffness="3000000" springlength="-0.07 100">
+      <joint joint="body_z" coef="1"/>
+      <joint joint="wheel_z" coef="-1"/>
+    </fixed>
+    <fixed name="rebound_stop" stiffness="50000" springlength="-100 0.055">
+      <joint joint="body_z" coef="1"/>
+      <joint joint="wheel_z" coef="-1"/>
+    </fixed>
+    <fixed name="rebound_stop_progressive" stiffness="3000000" springlength="-100 0.065">
+      <joint joint="body_z" coef="1"/>
+      <joint joint="wheel_z" coef="-1"/>
+    </fixed>
   </tendon>
 
   <actuator>

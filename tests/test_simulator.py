@@ -250,6 +250,33 @@ def test_model_file_loads_and_every_element_is_named():
     assert m.nu == 2 and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "damper") == 0
 
 
+def test_model_file_rests_at_equilibrium_undamped():
+    """The file as it is (the viewer's model) starts at rest in equilibrium: spring and tyre
+    carry the masses. Its numbers have 7 digits: a 1e-7 m rounding on the tyre (200 kN/m)
+    leaves ~0.02 N, 5e-4 m/s^2 on the 40 kg wheel."""
+    m = mujoco.MjModel.from_xml_path(str(model_path("quarter_car.xml")))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    assert np.all(np.abs(d.qacc) < 1e-3), d.qacc
+
+
+def test_suspension_tendons_measure_the_extension_from_the_design_position():
+    """Fixed tendons on the suspension: length = body_z - wheel_z (its extension from the
+    design position); the tyre's spatial tendon spans road to hub. Exact for vertical slides."""
+    car = QuarterCar(damper=LinearDamper(1000.0))
+    m, d = car.model, car.data
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        d.qpos[:] = rng.uniform(-0.05, 0.05, m.nq)
+        mujoco.mj_forward(m, d)
+        zb, zw = d.qpos[car._jb], d.qpos[car._jw]
+        for name in ("suspension", "compression_stop", "rebound_stop_progressive"):
+            tendon = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, name)
+            assert d.ten_length[tendon] == pytest.approx(zb - zw, abs=1e-15)
+        tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "tyre")
+        assert d.ten_length[tyre] == pytest.approx(car.layout.hub_height + zw, abs=1e-12)
+
+
 def test_preset_modes_are_realistic():
     v = vehicle_preset()
     assert 1.0 <= v.body_frequency <= 1.5 and 10.0 <= v.wheel_hop_frequency <= 12.0
