@@ -368,8 +368,20 @@ def rod_force(p_r, p_c, velocity, P):
 
     ``F = p_R (A_p - A_rod) - p_C A_p + p_atm A_rod + F_c tanh(v / v_s)``
     """
-    friction = P[P_FC] * math.tanh(velocity / P[P_VS])
-    return p_r * P[P_AR] - p_c * P[P_AP] + P[P_PATM] * P[P_AROD] + friction, friction
+    friction = friction_force(velocity, P)
+    return rod_force_with(p_r, p_c, friction, P), friction
+
+
+@kernel
+def friction_force(velocity, P):
+    """Coulomb friction of rod and piston, smoothed: ``F_c tanh(v / v_s)`` [N]."""
+    return P[P_FC] * math.tanh(velocity / P[P_VS])
+
+
+@kernel
+def rod_force_with(p_r, p_c, friction, P):
+    """:func:`rod_force` with its friction part already known [N]."""
+    return p_r * P[P_AR] - p_c * P[P_AP] + P[P_PATM] * P[P_AROD] + friction
 
 
 @kernel
@@ -529,7 +541,7 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
         S, P, T, x_end, h, nur_n, nuc_n, start_r, start_c, opening_end)
     if not ok:
         return False
-    friction_a = P[P_FC] * math.tanh(v_end / P[P_VS])
+    friction_a = friction_force(v_end, P)
     power_a = qrc_a * (pr_a - pc_a) + qce_a * (pc_a - pe_a) + friction_a * v_end
     # B: two steps of h/2
     # B's first half step ends midway: start from the pressures midway between n and A
@@ -539,7 +551,7 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
         S, P, T, x_mid, 0.5 * h, nur_n, nuc_n, start_r, start_c, opening_mid)
     if not ok:
         return False
-    friction_b = P[P_FC] * math.tanh(v_mid / P[P_VS])
+    friction_b = friction_force(v_mid, P)
     power_b = qrc_b * (pr_b - pc_b) + qce_b * (pc_b - pe_b) + friction_b * v_mid
     # and the second at A's end, where A's solution differs from its own by the O(h^2) correction
     start_r = nur_a
@@ -556,7 +568,8 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     pr, dpr, void_r = oil_pressure(nur, vr_end, P)
     pc, dpc, void_c = oil_pressure(nuc, vc_end, P)
     pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
-    force, friction = rod_force(pr, pc, v_end, P)
+    force = rod_force_with(pr, pc, friction_a, P)  # the friction at the end is stage A's
+    friction = friction_a
     power = 2.0 * power_c - power_a
     S[S_DSTAGE_OLD] = S[S_DSTAGE]
     S[S_DSTAGE_OLD + 1] = S[S_DSTAGE + 1]

@@ -199,10 +199,24 @@ def _models(cars: list[QuarterCar], per: int) -> list[mujoco.MjModel]:
             parent.option.gravity = [0.0, 0.0, -GRAVITY]
             for j, (vehicle, static_force) in enumerate(key):
                 # every car at the origin: its geometry (and so its arithmetic) is that of a single car
-                parent.attach(build_spec(vehicle, static_force), prefix=f"car{j}/", frame=parent.worldbody.add_frame())
+                parent.attach(_physics_only(build_spec(vehicle, static_force)), prefix=f"car{j}/",
+                              frame=parent.worldbody.add_frame())
+            # nothing here collides or constrains (no geoms, limits or equalities): skip the
+            # stages, whose results would be empty (qacc is then the unconstrained one, as in
+            # the single-car model, bit for bit)
+            parent.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
             cache[key] = parent.compile()
         models.append(cache[key])
     return models
+
+
+def _physics_only(spec: mujoco.MjSpec) -> mujoco.MjSpec:
+    """The car without what only the viewer needs (geoms, camera, light): a batch is never
+    drawn, and MuJoCo places every geom of every car each step (~5 % of its step). The
+    masses are explicit inertials, so the dynamics are the same."""
+    for element in [*spec.geoms, *spec.cameras, *spec.lights]:
+        spec.delete(element)
+    return spec
 
 
 def _per_car(name: str, value, n: int, check) -> list:

@@ -12,7 +12,8 @@ Prints (and returns) in one run, so the ratios are measured on the same machine 
   the same element laws), converted to 1 ms car-steps per second, and how closely it
   agrees with the simulator.
 
-Every figure is the best of ``rounds`` (the machine is shared and noisy).
+Every figure is the best of ``rounds`` (the machine is shared and noisy); the dynamic and
+linear-law batches are measured in turns, so their ratio is of the same moments.
 """
 
 from __future__ import annotations
@@ -52,6 +53,16 @@ class BenchResult:
 
 def _best(rounds: int, measure) -> float:
     return max(measure() for _ in range(rounds))
+
+
+def _best_interleaved(rounds: int, *measures) -> list[float]:
+    """The best of ``rounds`` of each measure, taken in turns (a slow spell of the machine
+    then hits all of them, and their ratio holds)."""
+    best = [0.0] * len(measures)
+    for _ in range(rounds):
+        for i, measure in enumerate(measures):
+            best[i] = max(best[i], measure())
+    return best
 
 
 def _single_rate(car: QuarterCar, road, seconds: float) -> float:
@@ -164,7 +175,7 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
     return sol.t, acc, wall
 
 
-def run_bench(*, rounds: int = 2, sizes=(1, 100, 1000, 10000), single_seconds: float = 10.0,
+def run_bench(*, rounds: int = 3, sizes=(1, 100, 1000, 10000), single_seconds: float = 10.0,
               batch_car_steps: float = 2e6, env_sizes=(1, 100), peer_seconds: float = 1.0,
               say=print) -> BenchResult:
     """Measure everything (see the module docstring); ``say`` prints each line as it comes."""
@@ -181,8 +192,8 @@ def run_bench(*, rounds: int = 2, sizes=(1, 100, 1000, 10000), single_seconds: f
     batch, batch_linear = {}, {}
     for n in sizes:
         steps = int(min(4000, max(20, batch_car_steps // n)))
-        batch[n] = _best(rounds, lambda: _batch_rate(copies(dynamic_car, n), road, steps))
-        batch_linear[n] = _best(rounds, lambda: _batch_rate(copies(linear_car, n), road, steps))
+        batch[n], batch_linear[n] = _best_interleaved(rounds, lambda: _batch_rate(copies(dynamic_car, n), road, steps),
+                                                      lambda: _batch_rate(copies(linear_car, n), road, steps))
         say(f"batch N={n:<6} dynamic {batch[n]:12,.0f} car-steps/s   linear law {batch_linear[n]:12,.0f} "
             f"car-steps/s   ratio {batch[n] / batch_linear[n]:.2f}")
     vector = {}

@@ -707,7 +707,7 @@ def _bench_parser(sub) -> None:
     )
     p.add_argument("--sizes", type=_float_list("cars"), default=[1, 100, 1000, 10000], metavar="N",
                    help="batch sizes, comma separated")
-    p.add_argument("--rounds", type=int, default=2, help="repeats; the best is kept (a noisy machine)")
+    p.add_argument("--rounds", type=int, default=3, help="repeats; the best is kept (a noisy machine)")
     p.add_argument("--quick", action="store_true", help="short measurements (a smoke run, noisier figures)")
     p.add_argument("--out", type=Path, default=Path("results/bench"), metavar="DIR", help="output folder")
     p.set_defaults(run=_run_bench)
