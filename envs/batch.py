@@ -40,6 +40,7 @@ __all__ = ["BatchDrive", "CarBatch", "copies"]
 
 _SERIAL_BELOW = 64  # cars: smaller batches run in one thread unless threads are asked for
 _CHUNK = 256  # physics steps of road input computed at a time (memory: N x chunk x 3 floats)
+_BLOCK_CARS = 256  # cars run together through a hold (their models' data fit in a core's cache)
 
 
 class CarBatch:
@@ -465,9 +466,23 @@ class BatchDrive:
             self._collect_errors()
 
     def _run_shard(self, shard: _Shard, active: np.ndarray, steps: int) -> None:
-        """``steps`` physics steps of the cars of one shard: the compiled loop, refilling the
-        road input between its calls (views of the per-car arrays)."""
-        a, z = shard.start, shard.stop
+        """``steps`` physics steps of the cars of one shard: the compiled loop, a few models at
+        a time, refilling the road input between its calls (views of the per-car arrays).
+
+        The cars are independent, so a block of models runs all its steps before the next
+        block starts: its MuJoCo data and car arrays stay in the core's cache (a whole shard
+        of 10000 cars, ~50 MB, would be streamed from memory every step)."""
+        per = shard.per_model
+        block = max(1, _BLOCK_CARS // per)
+        for k0 in range(0, len(shard.models), block):
+            k1 = min(k0 + block, len(shard.models))
+            self._run_block(shard, k0, k1, active, steps)
+
+    def _run_block(self, shard: _Shard, k0: int, k1: int, active: np.ndarray, steps: int) -> None:
+        """``steps`` physics steps of models ``k0 ... k1 - 1`` of a shard and their cars."""
+        per = shard.per_model
+        a = shard.start + k0 * per
+        z = min(shard.start + k1 * per, shard.stop)
         n = self.batch.size
         live, column, count = active[a:z], self._column[a:z], self.steps[a:z]
 
@@ -475,7 +490,8 @@ class BatchDrive:
             return arr[a:z] if arr.shape[0] == n else arr
 
         b = self.batch
-        args = (kern.MJ_STEP, shard.model_ptr, shard.data_ptr, shard.fields, shard.per_model, shard.jb, shard.jw, shard.ib, shard.iw, shard.ad, shard.at, shard.mo, self._kind,
+        args = (kern.MJ_STEP, shard.model_ptr[k0:k1], shard.data_ptr[k0:k1], shard.fields[k0:k1], per, shard.jb,
+                shard.jw, shard.ib, shard.iw, shard.ad, shard.at, shard.mo, self._kind,
                 rows(self._states), self._params, self._tables, self._set_of[a:z], rows(self._lin_p),
                 rows(self._lin_s), self._command[a:z], self._zr[:, a:z], self._zm[:, a:z], self._vr[:, a:z], column,
                 count, b.k_t[a:z], b.c_t[a:z], b.radius[a:z], b.gap[a:z], self.force[a:z], self.a_rel[a:z],

@@ -47,15 +47,22 @@ def test_a_batch_gives_the_single_runs_bit_for_bit(fidelity):
             assert np.array_equal(getattr(mine, name), getattr(run, name)), (c, name)
 
 
-def test_packing_and_threads_do_not_change_the_result():
+def test_packing_threads_and_blocks_do_not_change_the_result(monkeypatch):
+    """Cars per model, threads, and the blocks of models a hold runs one after another (a
+    block of 1-2 cars here, 256 by default) only reorder independent work."""
+    import envs.batch
+
     cars = [QuarterCar(damper=DynamicDamper()) for _ in range(4)]
     road = iso8608_road("C", 200.0, seed=3)
     outs = []
-    for per_model, threads in ((1, 1), (4, 2), (3, 2)):
+    for per_model, threads, block in ((1, 1, 256), (4, 2, 256), (3, 2, 256), (1, 1, 1), (1, 2, 2)):
+        monkeypatch.setattr(envs.batch, "_BLOCK_CARS", block)
         drive = BatchDrive(CarBatch(cars, per_model=per_model, threads=threads), road, [10.0, 12.0, 14.0, 16.0], 1.0)
-        drive.hold([0.0, 0.3, 0.6, 1.0], 1000)
+        for _ in range(4):  # holds across road-chunk refills, each split into blocks
+            drive.hold([0.0, 0.3, 0.6, 1.0], 250)
         outs.append(np.array([drive.result(c).body_acceleration for c in range(4)]))
-    assert np.array_equal(outs[0], outs[1]) and np.array_equal(outs[0], outs[2])
+    for out in outs[1:]:
+        assert np.array_equal(outs[0], out)
 
 
 def test_restart_is_a_fresh_single_run():
