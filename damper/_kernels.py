@@ -28,7 +28,6 @@ import math
 
 from numba import njit
 
-from .elements import disc_valve_flow, orifice_flow
 
 # The kernels never allocate: they work in place on arrays their caller owns and return
 # scalars. Compiled without numba's reference counting, slicing or passing an array costs
@@ -73,10 +72,10 @@ K_HOLES, DPT_HOLES, K_BLEED, DPT_BLEED, DP0, COMPLIANCE, MAX_LIFT, PERIMETER, PO
 P_SIZE = PASSAGE0 + 4 * PASSAGE_SIZE
 
 # ---- tables (damper.models.build_passage_tables) --------------------------------------
-# the four passages, each against its forward drop, and the two net characteristics
-NET_PISTON = 4  # Q_0(dp) - Q_1(-dp), R -> C, against p_R - p_C
-NET_BASE = 5  # Q_2(dp) - Q_3(-dp), C -> E, against p_C - p_E
-N_TABLES = 6
+# the net characteristics of the piston's two passages and of the base's two
+NET_PISTON = 0  # Q_0(dp) - Q_1(-dp), R -> C, against p_R - p_C
+NET_BASE = 1  # Q_2(dp) - Q_3(-dp), C -> E, against p_C - p_E
+N_TABLES = 2
 
 # ---- state and readouts -------------------------------------------------------------
 S_NUR = 0  # oil content of R (volume at ambient pressure) [m^3]
@@ -97,7 +96,7 @@ O_VG = 20  # gas volume [m^3]
 O_FORCE = 21  # rod force, tension positive [N]
 O_FFRIC = 22  # friction part of it [N]
 O_POWER = 23  # dissipated power [W]
-O_NEWTON = 24  # flow-network evaluations used in the last step
+O_NEWTON = 24  # flow-network evaluations used in the last step (readout "network_evaluations")
 O_SUBSTEPS = 25  # substeps used in the last step
 S_DSTAGE = 26  # pressure change of stage A (one step of h) of the last substep, (R, C) [Pa]
 S_DSTAGE_OLD = 28  # the same one substep earlier
@@ -105,6 +104,102 @@ S_QS_GUESS = 30  # quasi-static: last solutions of its 3 balances (Newton warm s
 S_CORE = 33  # entries above are the state and readouts
 S_BACKUP = 33  # a copy of them taken at the start of each dynamic step (restored on a retry)
 S_SIZE = 2 * S_CORE
+
+# ---- element laws (1)-(3) of Hou et al. (2011), re-exported by damper.elements ----------
+
+
+# inlined where it is called (the semi-active orifice is in the damper's hot path)
+@hot
+def orifice_flow(dp, conductance, dp_transition):
+    """Orifice or hole, law (1), regularised near zero pressure drop.
+
+    .. math:: Q = K \\frac{\\Delta p}{(\\Delta p^2 + \\Delta p_t^2)^{1/4}},
+              \\qquad K = C_d A \\sqrt{2 / \\rho}
+
+    For ``|dp| >> dp_t`` this is the paper's ``Q = C_d A sqrt(2 |dp| / rho) sign(dp)``
+    (relative deviation ``-(dp_t/dp)^2 / 4``); near zero it turns into a laminar law
+    ``Q = K dp / sqrt(dp_t)`` with finite slope, which removes the infinite derivative of
+    the square root. ``dp_t`` comes from a critical Reynolds number
+    (:func:`damper.elements.orifice_transition_pressure`).
+
+    Parameters
+    ----------
+    dp : float
+        Pressure drop in the forward direction [Pa].
+    conductance : float
+        K = C_d A sqrt(2/rho) of all holes of the set together [m^3/s/Pa^0.5].
+    dp_transition : float
+        dp_t [Pa], > 0.
+
+    Returns
+    -------
+    (float, float)
+        Flow Q [m^3/s] and dQ/d(dp) [m^3/(s Pa)].
+    """
+    s = dp * dp + dp_transition * dp_transition
+    root4 = math.sqrt(math.sqrt(s))
+    q = conductance * dp / root4
+    # d/ddp [dp s^-1/4] = s^-1/4 - dp^2/2 s^-5/4 = (s - dp^2/2) / s^(5/4)
+    dq = conductance * (s - 0.5 * dp * dp) / (s * root4)
+    return q, dq
+
+
+@kernel
+def disc_valve_flow(dp, preload_dp, lift_compliance, max_lift, seat_perimeter, port_area, cd_sqrt):
+    """Preloaded one-way disc valve, laws (2) and (3) with a port area in series.
+
+    .. math::
+        x = \\mathrm{clip}(c (\\Delta p - \\Delta p_0), 0, x_{max}), \\qquad
+        A = (A_{port}^{-2} + (l_b x)^{-2})^{-1/2}, \\qquad
+        Q = C_d A \\sqrt{2 \\Delta p / \\rho}
+
+    Closed (``Q = 0``) for ``dp <= dp_0`` and for any reverse pressure drop. The lift law is
+    linear in the pressure above preload for both valve kinds: for a coil-spring disc (2)
+    ``c = A_disc / k_s``; for the deflecting compression disc (3) ``c`` is the plate
+    compliance of law (4) (:func:`damper.elements.plate_compliance`). The series port area keeps the flow
+    area finite at large lift (an extension of Hou et al. that damper-model.md asks for). Flow
+    forces on the disc and disc inertia are neglected (quasi-static lift, valid below
+    about 20 Hz).
+
+    Parameters
+    ----------
+    dp : float
+        Pressure drop in the opening direction [Pa].
+    preload_dp : float
+        Cracking pressure drop dp_0 = preload / A_disc [Pa].
+    lift_compliance : float
+        c = dx / d(dp) [m/Pa].
+    max_lift : float
+        Lift or deflection stop [m].
+    seat_perimeter : float
+        l_b [m].
+    port_area : float
+        A_port [m^2].
+    cd_sqrt : float
+        C_d sqrt(2/rho) [m^1.5/kg^0.5].
+
+    Returns
+    -------
+    (float, float)
+        Flow Q [m^3/s] and dQ/d(dp) [m^3/(s Pa)].
+    """
+    if dp <= preload_dp:
+        return 0.0, 0.0
+    lift = lift_compliance * (dp - preload_dp)
+    dlift = lift_compliance
+    if lift >= max_lift:
+        lift = max_lift
+        dlift = 0.0
+    curtain = seat_perimeter * lift
+    inv = 1.0 / (port_area * port_area) + 1.0 / (curtain * curtain)
+    area = 1.0 / math.sqrt(inv)
+    # dA/dcurtain = A^3 / curtain^3
+    darea = area * area * area / (curtain * curtain * curtain) * seat_perimeter * dlift
+    root = math.sqrt(dp)
+    q = cd_sqrt * area * root
+    dq = cd_sqrt * (darea * root + 0.5 * area / root)
+    return q, dq
+
 
 # Newton stops once its next update is below _TOL_P in pressure terms and applies that
 # update without another evaluation. Newton's error after an update d is quadratic, about
@@ -185,9 +280,9 @@ def passage_flow_direct(dp, P, o):
 def passage_flow(dp, T, passage, S):
     """Tabulated passage characteristic Q(dp): cubic Hermite on exact values and slopes.
 
-    ``T[passage]`` (a passage ``0 ... 3``, or the piston's or the base's net characteristic,
-    ``NET_PISTON``, ``NET_BASE``) holds rows (dp, Q, dQ/ddp from the left, from the right) of
-    :func:`passage_flow_direct` on a grid that is geometric in ``|dp|`` (24 nodes per decade,
+    ``T[passage]`` (the piston's or the base's net characteristic, ``NET_PISTON``,
+    ``NET_BASE``: two passages each, solved by :func:`passage_flow_direct`) holds rows (dp,
+    Q, dQ/ddp from the left, from the right) on a grid that is geometric in ``|dp|`` (24 nodes per decade,
     1 mPa ... 1 GPa) with extra nodes exactly at the valve's cracking and lift-stop points,
     where the slope jumps, and a geometric refinement just above them, where a stiff open
     valve meets the holes' square law and the curve bends sharply. Between nodes the function

@@ -1,8 +1,11 @@
 """Flow elements of the damper network, laws (1)-(4) of Hou et al. (2011).
 
-Each law is a Numba-compiled scalar function that returns the flow and its derivative with
-respect to the pressure drop (the derivative feeds the implicit integrator). They are plain
-callables from Python as well. Signs: ``dp`` is the pressure drop in the element's forward
+The flow laws (:func:`orifice_flow`, :func:`disc_valve_flow`) are Numba-compiled scalar
+functions that return the flow and its derivative with respect to the pressure drop (the
+derivative feeds the implicit integrator); they are plain callables from Python as well.
+They are defined with the damper's kernels (``damper/_kernels.py``), which inline them: numba's
+disk cache watches only the file of the function it caches, so an edit of a law kept here
+would have run stale from the kernels' cache. Signs: ``dp`` is the pressure drop in the element's forward
 direction [Pa] and the flow [m^3/s] is positive in that direction.
 
 References
@@ -20,7 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._kernels import disc_valve_flow, orifice_flow
 
 __all__ = [
     "disc_valve_flow",
@@ -57,99 +61,6 @@ def orifice_transition_pressure(
         hydraulic libraries).
     """
     return 0.5 * density * (critical_reynolds * kinematic_viscosity / (discharge_coefficient * hydraulic_diameter)) ** 2
-
-
-# inlined where it is called (the semi-active orifice is in the damper's hot path)
-@njit(cache=True, fastmath=False, inline="always")
-def orifice_flow(dp, conductance, dp_transition):
-    """Orifice or hole, law (1), regularised near zero pressure drop.
-
-    .. math:: Q = K \\frac{\\Delta p}{(\\Delta p^2 + \\Delta p_t^2)^{1/4}},
-              \\qquad K = C_d A \\sqrt{2 / \\rho}
-
-    For ``|dp| >> dp_t`` this is the paper's ``Q = C_d A sqrt(2 |dp| / rho) sign(dp)``
-    (relative deviation ``-(dp_t/dp)^2 / 4``); near zero it turns into a laminar law
-    ``Q = K dp / sqrt(dp_t)`` with finite slope, which removes the infinite derivative of
-    the square root. ``dp_t`` comes from a critical Reynolds number
-    (:func:`orifice_transition_pressure`).
-
-    Parameters
-    ----------
-    dp : float
-        Pressure drop in the forward direction [Pa].
-    conductance : float
-        K = C_d A sqrt(2/rho) of all holes of the set together [m^3/s/Pa^0.5].
-    dp_transition : float
-        dp_t [Pa], > 0.
-
-    Returns
-    -------
-    (float, float)
-        Flow Q [m^3/s] and dQ/d(dp) [m^3/(s Pa)].
-    """
-    s = dp * dp + dp_transition * dp_transition
-    root4 = math.sqrt(math.sqrt(s))
-    q = conductance * dp / root4
-    # d/ddp [dp s^-1/4] = s^-1/4 - dp^2/2 s^-5/4 = (s - dp^2/2) / s^(5/4)
-    dq = conductance * (s - 0.5 * dp * dp) / (s * root4)
-    return q, dq
-
-
-@njit(cache=True, fastmath=False)
-def disc_valve_flow(dp, preload_dp, lift_compliance, max_lift, seat_perimeter, port_area, cd_sqrt):
-    """Preloaded one-way disc valve, laws (2) and (3) with a port area in series.
-
-    .. math::
-        x = \\mathrm{clip}(c (\\Delta p - \\Delta p_0), 0, x_{max}), \\qquad
-        A = (A_{port}^{-2} + (l_b x)^{-2})^{-1/2}, \\qquad
-        Q = C_d A \\sqrt{2 \\Delta p / \\rho}
-
-    Closed (``Q = 0``) for ``dp <= dp_0`` and for any reverse pressure drop. The lift law is
-    linear in the pressure above preload for both valve kinds: for a coil-spring disc (2)
-    ``c = A_disc / k_s``; for the deflecting compression disc (3) ``c`` is the plate
-    compliance of law (4) (:func:`plate_compliance`). The series port area keeps the flow
-    area finite at large lift (an extension of [1]_ that damper-model.md asks for). Flow
-    forces on the disc and disc inertia are neglected (quasi-static lift, valid below
-    about 20 Hz).
-
-    Parameters
-    ----------
-    dp : float
-        Pressure drop in the opening direction [Pa].
-    preload_dp : float
-        Cracking pressure drop dp_0 = preload / A_disc [Pa].
-    lift_compliance : float
-        c = dx / d(dp) [m/Pa].
-    max_lift : float
-        Lift or deflection stop [m].
-    seat_perimeter : float
-        l_b [m].
-    port_area : float
-        A_port [m^2].
-    cd_sqrt : float
-        C_d sqrt(2/rho) [m^1.5/kg^0.5].
-
-    Returns
-    -------
-    (float, float)
-        Flow Q [m^3/s] and dQ/d(dp) [m^3/(s Pa)].
-    """
-    if dp <= preload_dp:
-        return 0.0, 0.0
-    lift = lift_compliance * (dp - preload_dp)
-    dlift = lift_compliance
-    if lift >= max_lift:
-        lift = max_lift
-        dlift = 0.0
-    curtain = seat_perimeter * lift
-    inv = 1.0 / (port_area * port_area) + 1.0 / (curtain * curtain)
-    area = 1.0 / math.sqrt(inv)
-    # dA/dcurtain = A^3 / curtain^3
-    darea = area * area * area / (curtain * curtain * curtain) * seat_perimeter * dlift
-    root = math.sqrt(dp)
-    q = cd_sqrt * area * root
-    dq = cd_sqrt * (darea * root + 0.5 * area / root)
-    return q, dq
 
 
 def plate_deflection(

@@ -210,18 +210,17 @@ def _refined_table(kinks: list[float], flow) -> tuple[np.ndarray, set]:
 
 
 def build_passage_tables(P: np.ndarray) -> np.ndarray:
-    """Tabulate the passage characteristics for :func:`damper._kernels.passage_flow`.
+    """Tabulate the two net characteristics for :func:`damper._kernels.passage_flow`.
 
-    Six tables: the four passages (``0 ... 3``, each against its own forward drop) and the
-    two net characteristics the hot path evaluates, so that it looks up two tables instead of
-    four: the piston's ``Q_0(dp) - Q_1(-dp)`` R -> C against ``p_R - p_C``
+    The hot path looks up one table per valve assembly instead of one per passage: the
+    piston's ``Q_0(dp) - Q_1(-dp)`` R -> C against ``p_R - p_C``
     (:data:`damper._kernels.NET_PISTON`) and the base's ``Q_2(dp) - Q_3(-dp)`` C -> E against
-    ``p_C - p_E`` (:data:`damper._kernels.NET_BASE`); each on the nodes and kinks of both of
-    its passages and refined on its own (:func:`_refined_table`).
+    ``p_C - p_E`` (:data:`damper._kernels.NET_BASE`); each on the kinks of both of its
+    passages, refined on its own (:func:`_refined_table`).
 
     Returns
     -------
-    ndarray, shape (6, 4, n)
+    ndarray, shape (2, 4, n)
         For each table the rows dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right.
     """
     def single(i):
@@ -238,9 +237,9 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
 
         return flow
 
-    flows = [single(i) for i in range(4)] + [net(0, 1), net(2, 3)]
+    flows = [net(0, 1), net(2, 3)]
     kinks = [_valve_kinks(P, k.PASSAGE0 + i * k.PASSAGE_SIZE) for i in range(4)]
-    kinks += [kinks[0] + [-x for x in kinks[1]], kinks[2] + [-x for x in kinks[3]]]
+    kinks = [kinks[0] + [-x for x in kinks[1]], kinks[2] + [-x for x in kinks[3]]]
     tables = [_refined_table(kk, flow) for kk, flow in zip(kinks, flows)]
     n = max(rows.shape[1] for rows, _ in tables)
     T = np.empty((len(tables), 4, n))
@@ -532,7 +531,7 @@ class _Hydraulic(Damper):
         out = {"force": self.force, "friction": float(S[k.O_FFRIC]), "power": float(S[k.O_POWER]),
                "dissipated_energy": self.dissipated_energy, "opening": self.command_opening,
                "gas_volume": float(S[k.O_VG]), "void_rebound": float(S[k.O_VOIDR]),
-               "void_compression": float(S[k.O_VOIDC]), "newton_iterations": float(S[k.O_NEWTON]),
+               "void_compression": float(S[k.O_VOIDC]), "network_evaluations": float(S[k.O_NEWTON]),
                "substeps": float(S[k.O_SUBSTEPS])}
         out.update({f"p_{n}": v for n, v in self.pressures.items()})
         out.update({f"q_{n}": v for n, v in self.flows.items()})

@@ -27,7 +27,6 @@ from numba import njit, types  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
 
 import damper._kernels as _damper_kernels  # noqa: E402
-import damper.elements as _damper_elements  # noqa: E402
 from damper._kernels import P_MAX_SUBSTEP, P_TABLE_N, dynamic_step, kernel, quasi_static_step  # noqa: E402
 
 KIND_DYNAMIC, KIND_QUASI_STATIC, KIND_LINEAR = 0, 1, 2
@@ -245,4 +244,4 @@ def _define_run_steps(dependencies: int):
     return run_steps
 
 
-run_steps = _define_run_steps(_source_fingerprint(_damper_kernels, _damper_elements))
+run_steps = _define_run_steps(_source_fingerprint(_damper_kernels))

@@ -127,36 +127,30 @@ def test_valve_flow_continuous_at_cracking():
 
 @pytest.mark.parametrize("soft", [False, True])
 def test_passage_tables_match_direct_solution(params, soft):
-    """The hot path's tabulated passages against the exact series solve.
+    """The hot path's tables against the exact series solve of their passages.
 
-    The tables are refined until every interval's midpoint is within 5e-7 (relative) of the
-    exact solve; between midpoints the cubic Hermite error is of the same order, so 1e-6
-    (1.5 mN on 1.5 kN) holds everywhere, for the preset and for a very soft valve spring.
+    Each table is a valve assembly's net characteristic: the piston's two passages (R -> C
+    against p_R - p_C) and the base's two (C -> E against p_C - p_E). Forward and reverse
+    flows add (they have the same sign for either drop), so a relative tolerance holds: the
+    tables are refined until every interval's midpoint is within 5e-7 of the exact value;
+    between midpoints the cubic Hermite error is of the same order, so 1e-6 (1.5 mN on
+    1.5 kN) holds everywhere, for the preset and for a very soft valve spring.
     """
     if soft:
         params = params.replace(**{"piston.rebound_valve.spring_rate": 1e3, "piston.rebound_valve.max_lift": 5e-3})
     d = DynamicDamper(params)
     rng = np.random.default_rng(0)
     S = np.zeros(k.S_SIZE)
-    for i, name in enumerate(PASSAGES):
-        o = k.PASSAGE0 + i * k.PASSAGE_SIZE
-        for dp in np.concatenate([10 ** rng.uniform(-2, 8.5, 400), -(10 ** rng.uniform(-2, 8.5, 100))]):
-            exact = k.passage_flow_direct(dp, d._P, o)[0]
-            table = k.passage_flow(dp, d._T, i, S)[0]
-            assert table == pytest.approx(exact, rel=1e-6, abs=1e-15), (name, dp)
-    # the hot path's net characteristics: both passages of the piston (R -> C against
-    # p_R - p_C) and of the base (C -> E against p_C - p_E). Forward and reverse flows add
-    # (they have the same sign for either drop), so the same relative tolerance holds.
     for net, forward, backward in ((k.NET_PISTON, 0, 1), (k.NET_BASE, 2, 3)):
         of, ob = (k.PASSAGE0 + i * k.PASSAGE_SIZE for i in (forward, backward))
-        for dp in np.concatenate([10 ** rng.uniform(-2, 8.5, 300), -(10 ** rng.uniform(-2, 8.5, 300))]):
+        for dp in np.concatenate([10 ** rng.uniform(-2, 8.5, 500), -(10 ** rng.uniform(-2, 8.5, 500))]):
             qf, gf, _ = k.passage_flow_direct(dp, d._P, of)
             qb, gb, _ = k.passage_flow_direct(-dp, d._P, ob)
             q, g = k.passage_flow(dp, d._T, net, S)
-            assert q == pytest.approx(qf - qb, rel=1e-6, abs=1e-15), (net, dp)
+            assert q == pytest.approx(qf - qb, rel=1e-6, abs=1e-15), (PASSAGES[forward], dp)
             # the slope of a cubic Hermite is one order less accurate than its value (measured
             # 2.4e-5 worst in 6000 draws); Newton only needs it roughly
-            assert g == pytest.approx(gf + gb, rel=1e-4, abs=1e-18), (net, dp)
+            assert g == pytest.approx(gf + gb, rel=1e-4, abs=1e-18), (PASSAGES[forward], dp)
 
 
 def test_passage_node_satisfies_continuity(params):
