@@ -4,10 +4,12 @@ Layout
 ------
 ``N`` cars are packed up to 64 to a MuJoCo model (each car attached at the origin with a
 prefix, so its bodies, tendons and actuators are those of :func:`envs.vehicle.build_spec`
-for its own vehicle and damper). The cars are split into one shard per thread; a shard's
-whole hold runs in one compiled loop (:func:`envs._batch_kernels.run_steps`): for every car
-the per-step work of the simulator's loop (damper at mid-step, tyre damping, road), then
-MuJoCo's C ``mj_step`` on each of the shard's models, then the accelerations and the log.
+for its own vehicle and damper, without the geoms, camera and light only a viewer needs).
+The cars are split into one shard per thread; a shard runs a hold a block of 256 cars at a
+time (their MuJoCo data stays in the core's cache), each block's hold one call of a compiled
+loop (:func:`envs._batch_kernels.run_steps`, between refills of the road input): for every
+car the per-step work of the simulator's loop (damper at mid-step, tyre damping, road), then
+MuJoCo's C ``mj_step`` on each of the block's models, then the accelerations and the log.
 Both slide joints of a car have diagonal mass entries and every force element belongs to one
 car, so a car computes exactly what it computes alone; the loop repeats the simulator's
 floating-point operations in the same order.
@@ -104,6 +106,17 @@ class CarBatch:
         self.radius = np.array([c.vehicle.tyre.radius for c in cars])
         self.gap = np.array([c.vehicle.tyre.radius - c.layout.hub_height for c in cars])
         self.static_forces = np.array([c._static_damper_force for c in cars])
+
+    def __reduce__(self):
+        # its shards hold the addresses of their MuJoCo data: a copy would step the original's
+        raise TypeError("a CarBatch cannot be copied or pickled (it holds the addresses of its MuJoCo data); "
+                        "build another from the same cars")
+
+    def __copy__(self):
+        self.__reduce__()
+
+    def __deepcopy__(self, memo):
+        self.__reduce__()
 
     def shard_of(self, car: int) -> tuple["_Shard", int]:
         """The shard holding car ``car`` and the car's index in it."""

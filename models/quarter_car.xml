@@ -10,7 +10,8 @@
                  tendon spring with a dead band above the free radius, so it is zero once the
                  wheel lifts;
   * bump stops   compression and rebound stops at the travel limits, two stages each
-                 (progressive), as dead-band springs on the suspension's fixed tendon;
+                 (progressive), as dead-band springs on fixed tendons like the suspension's
+                 (MuJoCo's viewer draws only the spatial tyre tendon);
   * damper       ONE actuator on the suspension tendon: the simulator sets its control to
                  minus the damper's rod force each physics step (a tendon actuator pushes the
                  tendon's ends apart for a positive control; the damper's force is tension

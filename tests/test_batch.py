@@ -153,3 +153,14 @@ def test_qcar_bench_quick(tmp_path, capsys):
     data = json.loads((tmp_path / "bench.json").read_text())
     assert set(data["batch"]) == {"1", "3"} and data["solve_ivp"]["car_steps_per_s"] > 0
     assert "of the linear-law batch" in capsys.readouterr().out
+
+
+def test_a_batch_refuses_to_be_copied_or_pickled():
+    """Its compiled loop steps MuJoCo data by address: a copy would step the original's data."""
+    import copy
+    import pickle
+
+    batch = CarBatch([QuarterCar(damper=LinearDamper(1000.0))])
+    for attempt in (copy.copy, copy.deepcopy, pickle.dumps):
+        with pytest.raises(TypeError, match="cannot be copied or pickled"):
+            attempt(batch)
