@@ -5,7 +5,7 @@ Usage::
     python benchmarks/bench_damper.py [--steps 200000] [--rounds 3]
 
 Each damper is driven through ``x = 25 mm sin(2 pi 2 Hz t)`` at a 1 ms host step (the
-dynamic model takes two 0.5 ms BDF2 substeps per step) from a Python loop, the way a
+dynamic model takes one 1 ms substep of extrapolated implicit Euler) from a Python loop, the way a
 simulator calls it. The reference is ``mujoco.mj_step`` of a small two-body model (a sprung
 and an unsprung mass on slide joints with a spring between them and to the ground), also
 from a Python loop. Rounds are interleaved and the best of each is reported, so that a noisy
