@@ -592,6 +592,15 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, opening):
         merit = merit_t
     if not converged or nur <= 0.0 or nuc <= 0.0 or P[P_NUTOT] - nur - nuc <= 0.0:
         return fail
+    # the pressures after the last update (below _TOL_P in pressure terms): its linear
+    # continuation, off by (update)^2 / p, under 25 Pa even at twice the vapour pressure and
+    # ~0.1 Pa at working pressures; at or near the vapour floor (a void can open or close)
+    # the equations of state themselves
+    pr_end = pr + dpr * d_r
+    pc_end = pc + dpc * d_c
+    if dpr > 0.0 and dpc > 0.0 and pr_end > 2.0 * P[P_PVAP] and pc_end > 2.0 * P[P_PVAP]:
+        reserve = P[P_NUTOT] - nur - nuc
+        return True, nur, nuc, pr_end, pc_end, pe - dpe * (d_r + d_c), 0.0, 0.0, P[P_VE] - reserve, qrc, qce, evaluations
     pr, dpr, void_r = oil_pressure(nur, vr, P)
     pc, dpc, void_c = oil_pressure(nuc, vc, P)
     pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
