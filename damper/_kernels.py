@@ -457,6 +457,24 @@ def gas_pressure(reserve_oil, P):
     return p, P[P_NPOLY] * p / vg, vg
 
 
+@hot
+def gas_pressure_near(reserve_oil, vg_ref, p_ref, P):
+    """:func:`gas_pressure` from a nearby exact state ``(V_ref, p_ref)``, without exp and log.
+
+    With ``e = (V_g - V_ref) / V_ref``, ``p = p_ref (1 + e)^-n`` to third order in ``e``
+    (relative error ``n(n+1)(n+2)(n+3)/24 e^4``, about 2e-12 at |e| = 1e-3); farther away,
+    the exact law. Within a substep the gas volume moves by ~1e-3 of itself at 1 m/s.
+    """
+    vg = P[P_VE] - reserve_oil
+    if vg > 0.0 and vg_ref > 0.0:
+        e = (vg - vg_ref) / vg_ref
+        if -1e-3 < e < 1e-3:
+            n = P[P_NPOLY]
+            p = p_ref * (1.0 - n * e * (1.0 - 0.5 * (n + 1.0) * e * (1.0 - (n + 2.0) * e / 3.0)))
+            return p, n * p / vg, vg
+    return gas_pressure(reserve_oil, P)
+
+
 @kernel
 def rod_force(p_r, p_c, velocity, P):
     """Rod force, tension positive (resists extension), and its friction part [N].
@@ -512,7 +530,8 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
     Jacobian and the volume flows Q_RC, Q_CE (for the heat rate)."""
     pr, dpr, void_r = oil_pressure(nur, vr, P)
     pc, dpc, void_c = oil_pressure(nuc, vc, P)
-    pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
+    # the gas law from the substep's start, which S still holds (exact there)
+    pe, dpe, vg = gas_pressure_near(P[P_NUTOT] - nur - nuc, S[O_VG], S[O_PE], P)
     qrc, grc, qce, gce, vrc, vce = network_flows(pr, pc, pe, opening, P, T, S)
     rr = nur - nur0 + h * qrc
     rc = nuc - nuc0 - h * qrc + h * qce

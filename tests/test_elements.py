@@ -162,3 +162,19 @@ def test_passage_node_satisfies_continuity(params):
             holes = orifice_flow(dp - y, d._P[o + k.K_HOLES], d._P[o + k.DPT_HOLES])[0]
             assert holes == pytest.approx(q, rel=1e-9, abs=1e-16)
             assert min(0.0, dp) <= y <= max(0.0, dp)
+
+
+def test_gas_law_near_a_reference_equals_the_exact_law(params):
+    """The hot path's gas law expands (1 + e)^-n to third order about the substep's start:
+    relative error ~2 e^4, so 1e-11 holds for |e| < 1e-3; beyond, it is the exact law."""
+    d = DynamicDamper(params)
+    P = d._P
+    reserve0 = P[k.P_NUTOT] - d._S[k.S_NUR] - d._S[k.S_NUC]
+    p_ref, _, vg_ref = k.gas_pressure(reserve0, P)
+    for e in (-2e-3, -9.9e-4, -3e-4, 0.0, 1e-5, 5e-4, 9.9e-4, 5e-3):
+        reserve = P[k.P_VE] - vg_ref * (1.0 + e)
+        exact = k.gas_pressure(reserve, P)
+        near = k.gas_pressure_near(reserve, vg_ref, p_ref, P)
+        assert near[0] == pytest.approx(exact[0], rel=1e-11), e
+        assert near[1] == pytest.approx(exact[1], rel=1e-11), e
+        assert near[2] == exact[2]
