@@ -176,7 +176,7 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
 
 
 def run_bench(*, rounds: int = 3, sizes=(1, 100, 1000, 10000), single_seconds: float = 10.0,
-              batch_car_steps: float = 2e6, env_sizes=(1, 100), peer_seconds: float = 1.0,
+              batch_car_steps: float = 4e6, env_sizes=(1, 100), peer_seconds: float = 1.0,
               say=print) -> BenchResult:
     """Measure everything (see the module docstring); ``say`` prints each line as it comes."""
     road = iso8608_road("C", SPEED * max(single_seconds, 5.0) + 50.0, seed=1)
