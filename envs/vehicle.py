@@ -232,9 +232,8 @@ def build_spec(vehicle: VehicleParameters, damper_static_force: float = 0.0) -> 
     free = layout.suspension_free_length - SUSPENSION_LENGTH
     spring("suspension", s.spring_rate, (free, free))
     spring("tyre", vehicle.tyre.rate, (vehicle.tyre.radius, _FAR))
-    spring("compression_stop", stops.rate, (-s.compression_travel, _FAR))
-    spring("compression_stop_progressive", stops.progressive_rate,
-           (-s.compression_travel - stops.progressive_after, _FAR))
-    spring("rebound_stop", stops.rate, (-_FAR, s.rebound_travel))
-    spring("rebound_stop_progressive", stops.progressive_rate, (-_FAR, s.rebound_travel + stops.progressive_after))
+    # one dead band per stage: compression below it, rebound above it (the stops are alike)
+    spring("bump_stop", stops.rate, (-s.compression_travel, s.rebound_travel))
+    spring("bump_stop_progressive", stops.progressive_rate,
+           (-s.compression_travel - stops.progressive_after, s.rebound_travel + stops.progressive_after))
     return spec

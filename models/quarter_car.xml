@@ -10,8 +10,9 @@
                  tendon spring with a dead band above the free radius, so it is zero once the
                  wheel lifts;
   * bump stops   compression and rebound stops at the travel limits, two stages each
-                 (progressive), as dead-band springs on fixed tendons like the suspension's
-                 (MuJoCo's viewer draws only the spatial tyre tendon);
+                 (progressive), alike at both ends: one dead-band spring per stage on a fixed
+                 tendon like the suspension's, pushing back below its compression contact and
+                 above its rebound contact (MuJoCo's viewer draws only the spatial tyre tendon);
   * damper       ONE actuator on the suspension tendon: the simulator sets its control to
                  minus the damper's rod force each physics step (a tendon actuator pushes the
                  tendon's ends apart for a positive control; the damper's force is tension
@@ -74,19 +75,13 @@
       <site site="road_contact"/>
       <site site="wheel_hub"/>
     </spatial>
-    <fixed name="compression_stop" stiffness="50000" springlength="-0.06 100">
+    <!-- bump stops: the same at both ends of the travel (envs/vehicle.py), so each stage is
+         one dead-band spring pushing back below the compression and above the rebound contact -->
+    <fixed name="bump_stop" stiffness="50000" springlength="-0.06 0.055">
       <joint joint="body_z" coef="1"/>
       <joint joint="wheel_z" coef="-1"/>
     </fixed>
-    <fixed name="compression_stop_progressive" stiffness="3000000" springlength="-0.07 100">
-      <joint joint="body_z" coef="1"/>
-      <joint joint="wheel_z" coef="-1"/>
-    </fixed>
-    <fixed name="rebound_stop" stiffness="50000" springlength="-100 0.055">
-      <joint joint="body_z" coef="1"/>
-      <joint joint="wheel_z" coef="-1"/>
-    </fixed>
-    <fixed name="rebound_stop_progressive" stiffness="3000000" springlength="-100 0.065">
+    <fixed name="bump_stop_progressive" stiffness="3000000" springlength="-0.07 0.065">
       <joint joint="body_z" coef="1"/>
       <joint joint="wheel_z" coef="-1"/>
     </fixed>

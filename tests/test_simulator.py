@@ -270,7 +270,7 @@ def test_suspension_tendons_measure_the_extension_from_the_design_position():
         d.qpos[:] = rng.uniform(-0.05, 0.05, m.nq)
         mujoco.mj_forward(m, d)
         zb, zw = d.qpos[car._jb], d.qpos[car._jw]
-        for name in ("suspension", "compression_stop", "rebound_stop_progressive"):
+        for name in ("suspension", "bump_stop", "bump_stop_progressive"):
             tendon = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, name)
             assert d.ten_length[tendon] == pytest.approx(zb - zw, abs=1e-15)
         tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "tyre")
@@ -389,19 +389,21 @@ def test_start_and_types_are_checked():
         QuarterCar(damper="linear")
 
 
-def test_recorded_forces_satisfy_the_wheels_equation_of_motion():
+@pytest.mark.parametrize("height, length", [(0.08, 0.3), (0.12, 0.5)])
+def test_recorded_forces_satisfy_the_wheels_equation_of_motion(height, length):
     """Newton's second law of the wheel from the recorded signals, sample by sample.
 
     m_u a_w = F_tyre - F_spring - F_stops + F_damper - m_u g, with the spring and stops
     evaluated from the recorded stroke and the damper's rod force pulling the wheel up in
     tension. MuJoCo's acceleration at t_n comes from its forces at t_n, so this holds to
-    rounding when the recorded tyre force is the one MuJoCo applied (over a bump with lift-off).
+    rounding when the recorded tyre force is the one MuJoCo applied (over a bump with
+    lift-off). The 120 mm bump drives the suspension into both stops' second stages.
     """
     from envs.vehicle import GRAVITY, SUSPENSION_LENGTH
 
     car = QuarterCar()
     v, lay = car.vehicle, car.layout
-    road = event_road([(5.0, default_event("half_sine", 0.08, 0.3))], 60.0)
+    road = event_road([(5.0, default_event("half_sine", height, length))], 60.0)
     r = car.run(road, 60 / 3.6, 2.0)
     length = SUSPENSION_LENGTH + r.stroke
     spring = v.suspension.spring_rate * (lay.suspension_free_length - length)  # push apart
@@ -410,6 +412,8 @@ def test_recorded_forces_satisfy_the_wheels_equation_of_motion():
     for depth, sign in ((SUSPENSION_LENGTH - s.compression_travel - length, 1.0),
                         (length - SUSPENSION_LENGTH - s.rebound_travel, -1.0)):
         stops += sign * (b.rate * np.maximum(depth, 0.0) + b.progressive_rate * np.maximum(depth - b.progressive_after, 0.0))
+        if height > 0.1:  # both ends, both stages
+            assert depth.max() > b.progressive_after
     net = r.tyre_force - spring - stops + r.damper_force - v.masses.unsprung * GRAVITY
     assert (~r.contact).sum() > 0
     np.testing.assert_allclose(v.masses.unsprung * r.wheel_acceleration, net, atol=1e-6 * car.static_tyre_force * 10)
