@@ -105,28 +105,29 @@ _WIDTH = len(RECORD)
 
 
 @njit(cache=True)
-def _reward_terms(block: np.ndarray, sos: np.ndarray, state: np.ndarray, geometry: np.ndarray) -> tuple:
-    """Mean squared comfort, road-holding and travel terms of a block of physics samples.
+def _reward_terms(samples, start: int, n: int, sos: np.ndarray, state: np.ndarray, geometry: np.ndarray) -> tuple:
+    """Mean squared comfort, road-holding and travel terms of ``n`` physics samples.
 
-    ``block`` holds one sample per row in the order of :data:`RECORD`; the Wk filter's
-    ``state`` advances in place (the same biquads as :class:`WeightingFilter`). One compiled
-    call per control step keeps the env's own cost small beside the physics steps it runs;
-    the vector env calls it per car on the batch's log.
+    ``samples`` is flat, one sample after the other in the order of :data:`RECORD`, the
+    first at ``start``: a drive's log (an ``array.array``, read in place: no copy per step)
+    or a car's rows of the batch's log. The Wk filter's ``state`` advances in place (the same
+    biquads as :class:`WeightingFilter`). One compiled call per control step keeps the env's
+    own cost small beside the physics steps it runs; the vector env calls it per car.
     """
     static, c_start, c_span, r_start, r_span = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
-    n = block.shape[0]
     comfort = holding = travel = 0.0
     for k in range(n):
-        y = block[k, _I_ACC]
+        row = start + k * _WIDTH
+        y = samples[row + _I_ACC]
         for s in range(sos.shape[0]):
             out = sos[s, 0] * y + state[s, 0]
             state[s, 0] = sos[s, 1] * y - sos[s, 4] * out + state[s, 1]
             state[s, 1] = sos[s, 2] * y - sos[s, 5] * out
             y = out
         comfort += y * y
-        load = (block[k, _I_TYRE] - static) / static
+        load = (samples[row + _I_TYRE] - static) / static
         holding += load * load
-        x = block[k, _I_STROKE]
+        x = samples[row + _I_STROKE]
         over = max(-x - c_start, 0.0) / c_span + max(x - r_start, 0.0) / r_span
         travel += over * over
     return comfort / n, holding / n, travel / n
@@ -387,9 +388,10 @@ class QuarterCarSemiActiveEnv(gym.Env):
             obs.extend((ahead - float(self.road.height_at(x))).tolist())
         if self._noise is not None:
             obs = (np.array(obs) + self._noise * self.np_random.standard_normal(len(obs))).tolist()
-        # sensors saturate at their range (so the observation is always in its space)
-        return np.array([min(max(value, -high), high) for value, high in zip(obs, self._high_list)],
-                        dtype=np.float32)
+        # sensors saturate at their range (so the observation is always in its space); the
+        # conditional form is a third of builtin min/max's time (NaN passes through either way)
+        return np.array([high if value > high else -high if value < -high else value
+                         for value, high in zip(obs, self._high_list)], dtype=np.float32)
 
     def _check_action(self, action: Any) -> float:
         if type(action) is np.ndarray and action.shape == (1,):  # the usual case, fast
@@ -423,9 +425,9 @@ class QuarterCarSemiActiveEnv(gym.Env):
             taken = drive.steps_done - (self._step_count * k + 1)
             reason = str(exc)
         if taken > 0:
-            block = np.array(drive._log[-taken * _WIDTH:]).reshape(taken, _WIDTH)
-            comfort, holding, travel = _reward_terms(block, self._filter.sos, self._filter._state,
-                                                     self._travel_geometry)
+            log = drive._log
+            comfort, holding, travel = _reward_terms(log, len(log) - taken * _WIDTH, taken, self._filter.sos,
+                                                     self._filter._state, self._travel_geometry)
         else:
             comfort = holding = travel = 0.0
         r_comfort = -self.comfort_weight * comfort

@@ -36,8 +36,9 @@ def _rewards(log, stop, taken, mask, sos, states, geometry, out):
     thread: the work is small beside the physics, and a thread pool costs more to wake)."""
     for c in range(mask.size):
         if mask[c] and taken[c] > 0:
-            block = log[c, stop[c] - taken[c]:stop[c]]
-            comfort, holding, travel = _reward_terms(block, sos, states[c], geometry)
+            rows = log[c].reshape(log.shape[1] * log.shape[2])
+            comfort, holding, travel = _reward_terms(rows, (stop[c] - taken[c]) * log.shape[2], taken[c], sos,
+                                                     states[c], geometry)
             out[c, 0] = comfort
             out[c, 1] = holding
             out[c, 2] = travel
