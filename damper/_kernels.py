@@ -543,6 +543,22 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
 
 
 @hot
+def _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe):
+    """Newton's update of the contents of R and C from a stage's residuals ``rr``, ``rc``.
+
+    The Jacobian of ``nu - nu0 + h Q_out(nu)``: the flows' slopes ``grc``, ``gce`` against
+    their pressure drops times the pressures' slopes ``dpr``, ``dpc`` against the contents
+    (``dpe`` the reserve's against its oil, which is the fill minus both).
+    """
+    j11 = 1.0 + h * grc * dpr
+    j12 = -h * grc * dpc
+    j21 = -h * grc * dpr + h * gce * dpe
+    j22 = 1.0 + h * grc * dpc + h * gce * (dpc + dpe)
+    det = j11 * j22 - j12 * j21
+    return (-rr * j22 + rc * j12) / det, (-rc * j11 + rr * j21) / det
+
+
+@hot
 def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc):
     """Newton's starting point moved by one linearly implicit Euler step.
 
@@ -571,13 +587,7 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc):
     air = P[P_AIR]
     dpr = (vr / nur) / (nur * ((1.0 - air) / P[P_BETA] + air * P[P_PATM] / (pr * pr)))
     dpc = (vc / nuc) / (nuc * ((1.0 - air) / P[P_BETA] + air * P[P_PATM] / (pc * pc)))
-    j11 = 1.0 + h * grc * dpr
-    j12 = -h * grc * dpc
-    j21 = -h * grc * dpr + h * gce * dpe
-    j22 = 1.0 + h * grc * dpc + h * gce * (dpc + dpe)
-    det = j11 * j22 - j12 * j21
-    d_r = (-rr * j22 + rc * j12) / det
-    d_c = (-rc * j11 + rr * j21) / det
+    d_r, d_c = _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe)
     if (math.isfinite(d_r) and math.isfinite(d_c) and nur + d_r > 0.0 and nuc + d_c > 0.0
             and P[P_NUTOT] - nur - nuc - d_r - d_c > 0.0):
         return nur + d_r, nuc + d_c
@@ -627,13 +637,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     converged = False
     evaluations = 1
     for _ in range(_MAX_NEWTON):
-        j11 = 1.0 + h * grc * dpr
-        j12 = -h * grc * dpc
-        j21 = -h * grc * dpr + h * gce * dpe
-        j22 = 1.0 + h * grc * dpc + h * gce * (dpc + dpe)
-        det = j11 * j22 - j12 * j21
-        d_r = (-rr * j22 + rc * j12) / det
-        d_c = (-rc * j11 + rr * j21) / det
+        d_r, d_c = _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe)
         if not (math.isfinite(d_r) and math.isfinite(d_c)):
             return fail
         if abs(d_r) * dpr <= _TOL_P and abs(d_c) * dpc <= _TOL_P and abs(d_r + d_c) * dpe <= _TOL_P:
