@@ -102,7 +102,8 @@ S_DSTAGE = 22  # pressure change of stage A (one step of h) of the last substep,
 S_DSTAGE_OLD = 24  # the same one substep earlier
 S_QS_GUESS = 26  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
 S_MODEL = 29  # 1 once a network evaluation is on record (the linearised flows below are set)
-# that evaluation's pressures R, C, E [Pa], content flows Q_RC, Q_CE [m^3/s] and their slopes
+# that evaluation's pressures R, C, E [Pa], content flows Q_RC, Q_CE [m^3/s] and their slopes,
+# Q_RC's without the semi-active orifice's part (evaluated afresh at each start's opening)
 M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE = range(30, 37)
 S_CORE = 37  # entries above are the state and readouts
 S_BACKUP = 37  # a copy of them taken at the start of each dynamic step (restored on a retry)
@@ -386,10 +387,11 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S):
 
     Returns
     -------
-    (float, float, float, float, float, float)
+    (float, float, float, float, float, float, float, float)
         Content flows Q_RC, Q_CE [m^3/s], their slopes dQ_RC/d(p_R - p_C),
-        dQ_CE/d(p_C - p_E) (neglecting ds/dp, relative size 2 dp / beta), and the volume
-        flows Q_RC, Q_CE [m^3/s] whose products with the pressure drops are the heat rate.
+        dQ_CE/d(p_C - p_E) (neglecting ds/dp, relative size 2 dp / beta), the volume
+        flows Q_RC, Q_CE [m^3/s] whose products with the pressure drops are the heat rate,
+        and the semi-active orifice's part of the content flow Q_RC and of its slope.
     """
     q_piston, g_piston = passage_flow(p_r - p_c, T, NET_PISTON, S)
     q_ce, g_ce = passage_flow(p_c - p_e, T, NET_BASE, S)
@@ -397,7 +399,7 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S):
     q_rc = q_piston + qsa
     s_rc = specific_volume(p_r if p_r >= p_c else p_c, P)
     s_ce = specific_volume(p_c, P) if p_c >= p_e else 1.0
-    return q_rc / s_rc, (g_piston + gsa) / s_rc, q_ce / s_ce, g_ce / s_ce, q_rc, q_ce
+    return q_rc / s_rc, (g_piston + gsa) / s_rc, q_ce / s_ce, g_ce / s_ce, q_rc, q_ce, qsa / s_rc, gsa / s_rc
 
 
 @hot
@@ -535,11 +537,12 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
     pc, dpc, void_c = oil_pressure(nuc, vc, P)
     # the gas law from the substep's start, which S still holds (exact there)
     pe, dpe, vg = gas_pressure_near(P[P_NUTOT] - nur - nuc, S[O_VG], S[O_PE], P)
-    qrc, grc, qce, gce, vrc, vce = network_flows(pr, pc, pe, opening, P, T, S)
+    qrc, grc, qce, gce, vrc, vce, qsa, gsa = network_flows(pr, pc, pe, opening, P, T, S)
     rr = nur - nur0 + h * qrc
     rc = nuc - nuc0 - h * qrc + h * qce
-    # the heat rate uses volume flows; returned in place of the content flows' values
-    return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce, qrc, qce
+    # the heat rate uses volume flows; the linearised starts take the content flows without
+    # the semi-active orifice's part (its opening changes from stage to stage)
+    return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce, qrc - qsa, qce, grc - gsa
 
 
 @hot
@@ -559,7 +562,7 @@ def _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe):
 
 
 @hot
-def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc):
+def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening):
     """Newton's starting point moved by one linearly implicit Euler step.
 
     The flows are continued linearly from the last network evaluation on record (``S_MODEL``:
@@ -576,10 +579,17 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc):
         The contents of R and C to start Newton's method from [m^3]; the input if the step
         leaves the admissible contents.
     """
-    pe, dpe, _vg = gas_pressure_near(P[P_NUTOT] - nur - nuc, S[O_VG], S[O_PE], P)
+    pe, dpe, vg = gas_pressure_near(P[P_NUTOT] - nur - nuc, S[O_VG], S[O_PE], P)
+    if not vg > 0.0:
+        return nur, nuc
+    # the semi-active orifice exactly, at this stage's opening (content flow: over the
+    # upstream chamber's specific volume, V / nu away from the vapour floor)
+    qsa, gsa = semi_active_flow(pr - pc, opening, P)
+    inv_s = nur / vr if pr >= pc else nuc / vc
     grc = S[M_GRC]
     gce = S[M_GCE]
-    qrc = S[M_QRC] + grc * ((pr - pc) - (S[M_PR] - S[M_PC]))
+    qrc = S[M_QRC] + grc * ((pr - pc) - (S[M_PR] - S[M_PC])) + qsa * inv_s
+    grc += gsa * inv_s
     qce = S[M_QCE] + gce * ((pc - pe) - (S[M_PC] - S[M_PE]))
     rr = nur - base_r + h * qrc
     rc = nuc - base_c - h * qrc + h * qce
@@ -588,8 +598,10 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc):
     dpr = (vr / nur) / (nur * ((1.0 - air) / P[P_BETA] + air * P[P_PATM] / (pr * pr)))
     dpc = (vc / nuc) / (nuc * ((1.0 - air) / P[P_BETA] + air * P[P_PATM] / (pc * pc)))
     d_r, d_c = _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe)
+    # admissible, with gas left, and still off the vapour floor (where the slopes hold)
     if (math.isfinite(d_r) and math.isfinite(d_c) and nur + d_r > 0.0 and nuc + d_c > 0.0
-            and P[P_NUTOT] - nur - nuc - d_r - d_c > 0.0):
+            and P[P_NUTOT] - nur - nuc - d_r - d_c > 0.0 and vg + d_r + d_c > 0.0
+            and pr + dpr * d_r > 2.0 * P[P_PVAP] and pc + dpc * d_c > 2.0 * P[P_PVAP]):
         return nur + d_r, nuc + d_c
     return nur, nuc
 
@@ -627,8 +639,8 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
         nuc = base_c
     elif S[S_MODEL] > 0.0 and start_pr > 2.0 * P[P_PVAP] and start_pc > 2.0 * P[P_PVAP]:
         # away from the vapour floor, where the pressures are smooth in the contents
-        nur, nuc = _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, start_pr, start_pc)
-    rr, rc, pr, dpr, pc, dpc, pe, dpe, qrc, grc, qce, gce, cqrc, cqce = _residual(
+        nur, nuc = _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, start_pr, start_pc, opening)
+    rr, rc, pr, dpr, pc, dpc, pe, dpe, qrc, grc, qce, gce, cqrc, cqce, pgrc = _residual(
         S, P, T, nur, nuc, base_r, base_c, vr, vc, h, opening)
     fail = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     if not math.isfinite(pe):
@@ -650,7 +662,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
             nur_t = nur + step * d_r
             nuc_t = nuc + step * d_c
             if nur_t > 0.0 and nuc_t > 0.0 and P[P_NUTOT] - nur_t - nuc_t > 0.0:
-                rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t = _residual(
+                rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, pgrc_t = _residual(
                     S, P, T, nur_t, nuc_t, base_r, base_c, vr, vc, h, opening)
                 evaluations += 1
                 merit_t = (rr_t * scale_r) ** 2 + (rc_t * scale_c) ** 2
@@ -661,7 +673,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
             return fail
         nur, nuc = nur_t, nuc_t
         rr, rc, pr, dpr, pc, dpc, pe, dpe = rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t
-        qrc, grc, qce, gce, cqrc, cqce = qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t
+        qrc, grc, qce, gce, cqrc, cqce, pgrc = qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, pgrc_t
         merit = merit_t
     if not converged or nur <= 0.0 or nuc <= 0.0 or P[P_NUTOT] - nur - nuc <= 0.0:
         return fail
@@ -671,7 +683,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     S[M_PC] = pc
     S[M_PE] = pe
     S[M_QRC] = cqrc
-    S[M_GRC] = grc
+    S[M_GRC] = pgrc
     S[M_QCE] = cqce
     S[M_GCE] = gce
     # the pressures after the last update (below _TOL_P in pressure terms): its linear
@@ -956,7 +968,7 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
         pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap, 2)
         if not math.isfinite(pc):
             return math.nan
-    qrc, grc, qce, gce, vrc, vce = network_flows(pr, pc, pe, u, P, T, S)
+    qrc, grc, qce, gce, vrc, vce, _qsa, _gsa = network_flows(pr, pc, pe, u, P, T, S)
     force, friction = rod_force(pr, pc, v1, P)
     power = vrc * (pr - pc) + vce * (pc - pe) + friction * v1
     S[S_EDISS] += 0.5 * dt * (power + S[O_POWER])

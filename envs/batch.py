@@ -589,3 +589,4 @@ class BatchDrive:
 
 assert RECORD == ("body_position", "wheel_position", "body_velocity", "wheel_velocity", "body_acceleration",
                   "wheel_acceleration", "stroke", "stroke_velocity", "damper_force", "tyre_force")
+assert kern.WIDTH == len(RECORD)  # the vector env reads the batch's log with the single env's row width

@@ -133,6 +133,22 @@ def _reward_terms(samples, start: int, n: int, sos: np.ndarray, state: np.ndarra
     return comfort / n, holding / n, travel / n
 
 
+@njit(cache=True)
+def _rewards(log, stop, taken, mask, sos, states, geometry, out):
+    """Reward terms of each car in ``mask`` over its last ``taken`` logged samples (one
+    thread: the work is small beside the physics, and a thread pool costs more to wake). For
+    the vector env; here, beside :func:`_reward_terms`, because numba's cache of a function
+    notices edits to its own file only, not to the files of the functions it calls."""
+    for c in range(mask.size):
+        if mask[c] and taken[c] > 0:
+            rows = log[c].reshape(log.shape[1] * log.shape[2])
+            comfort, holding, travel = _reward_terms(rows, (stop[c] - taken[c]) * log.shape[2], taken[c], sos,
+                                                     states[c], geometry)
+            out[c, 0] = comfort
+            out[c, 1] = holding
+            out[c, 2] = travel
+
+
 def _number(name: str, value: Any, *, low: float | None = None, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
         raise ValueError(f"QuarterCarSemiActive: {name} = {value!r} must be a finite number")

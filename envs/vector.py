@@ -21,27 +21,12 @@ import numpy as np
 from gymnasium.vector.utils import batch_space
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
-from numba import njit
 
 from .batch import BatchDrive, CarBatch, copies
 from .metrics import ride_summary
-from .semi_active import QuarterCarSemiActiveEnv, _reward_terms
+from .semi_active import QuarterCarSemiActiveEnv, _rewards
 
 __all__ = ["QuarterCarSemiActiveVectorEnv"]
-
-
-@njit(cache=True)
-def _rewards(log, stop, taken, mask, sos, states, geometry, out):
-    """Reward terms of each car in ``mask`` over its last ``taken`` logged samples (one
-    thread: the work is small beside the physics, and a thread pool costs more to wake)."""
-    for c in range(mask.size):
-        if mask[c] and taken[c] > 0:
-            rows = log[c].reshape(log.shape[1] * log.shape[2])
-            comfort, holding, travel = _reward_terms(rows, (stop[c] - taken[c]) * log.shape[2], taken[c], sos,
-                                                     states[c], geometry)
-            out[c, 0] = comfort
-            out[c, 1] = holding
-            out[c, 2] = travel
 
 
 class QuarterCarSemiActiveVectorEnv(VectorEnv):

@@ -66,7 +66,7 @@
   <tendon>
     <!-- fixed tendons: length = body_z - wheel_z, the suspension's extension from the design
          position (exact for vertical slide joints, and cheaper for MuJoCo than a spatial
-         tendon between two sites: 1.4 instead of 1.8 us per car and step) -->
+         tendon between two sites: about a fifth less of MuJoCo's step) -->
     <fixed name="suspension" stiffness="18000" springlength="0.16895">
       <joint joint="body_z" coef="1"/>
       <joint joint="wheel_z" coef="-1"/>
