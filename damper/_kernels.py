@@ -441,8 +441,16 @@ def oil_pressure(content, volume, P):
     if p <= p_vap:
         s_vap = (1.0 - air) * (1.0 - (p_vap - p0) / beta) + air * p0 / p_vap
         return p_vap, 0.0, max(volume - content * s_vap, 0.0)
-    ds = -(1.0 - air) / beta - air * p0 / (p * p)
-    return p, -(volume / content) / (content * ds), 0.0
+    return p, oil_stiffness(content, volume, p, P), 0.0
+
+
+@hot
+def oil_stiffness(content, volume, p, P):
+    """dp/d(nu) of :func:`oil_pressure` at its pressure ``p`` above the vapour floor
+    [Pa/m^3]: ``-(V / nu) / (nu s'(p))``, ``s'(p) = -(1 - alpha0) / beta - alpha0 p0 / p^2``."""
+    air = P[P_AIR]
+    ds = -(1.0 - air) / P[P_BETA] - air * P[P_PATM] / (p * p)
+    return -(volume / content) / (content * ds)
 
 
 @hot
@@ -593,10 +601,8 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     qce = S[M_QCE] + gce * ((pc - pe) - (S[M_PC] - S[M_PE]))
     rr = nur - base_r + h * qrc
     rc = nuc - base_c - h * qrc + h * qce
-    # dp/dnu = -(V/nu) / (nu s'(p)) of :func:`oil_pressure` at the known pressures
-    air = P[P_AIR]
-    dpr = (vr / nur) / (nur * ((1.0 - air) / P[P_BETA] + air * P[P_PATM] / (pr * pr)))
-    dpc = (vc / nuc) / (nuc * ((1.0 - air) / P[P_BETA] + air * P[P_PATM] / (pc * pc)))
+    dpr = oil_stiffness(nur, vr, pr, P)  # at the known pressures
+    dpc = oil_stiffness(nuc, vc, pc, P)
     d_r, d_c = _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe)
     # admissible, with gas left, and still off the vapour floor (where the slopes hold)
     if (math.isfinite(d_r) and math.isfinite(d_c) and nur + d_r > 0.0 and nuc + d_c > 0.0
