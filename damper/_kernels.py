@@ -69,9 +69,24 @@ PASSAGE0 = 24
 PASSAGE_SIZE = 10
 # offsets inside a passage block
 K_HOLES, DPT_HOLES, K_BLEED, DPT_BLEED, DP0, COMPLIANCE, MAX_LIFT, PERIMETER, PORT_AREA, CD_SQRT = range(10)
-P_SIZE = PASSAGE0 + 4 * PASSAGE_SIZE
+# constants of the oil's equation of state derived from those above (pack_parameters), so
+# that no division by a parameter lies on the path from the contents to the flows
+P_OIL = PASSAGE0 + 4 * PASSAGE_SIZE
+P_LIQ = P_OIL  # 1 - alpha0 [-]
+P_QB = P_OIL + 1  # (1 - alpha0)(1 + p0 / beta) [-]
+P_C1 = P_OIL + 2  # (1 - alpha0) / beta [1/Pa]
+P_C2 = P_OIL + 3  # alpha0 p0 [Pa]
+P_HALF_BETA_LIQ = P_OIL + 4  # beta / (2 (1 - alpha0)) [Pa]
+P_S_VAP = P_OIL + 5  # s(p_vap) [-]
+P_INV_S_VAP = P_OIL + 6  # 1 / s(p_vap) [-]
+P_SIZE = P_OIL + 7
+
 
 # ---- tables (damper.models.build_passage_tables) --------------------------------------
+# rows of a table: dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right [m^3/(s Pa)],
+# 1 / (width of the interval from this node) [1/Pa] (0 at the last node)
+T_DP, T_Q, T_SLOPE_LEFT, T_SLOPE_RIGHT, T_INV_WIDTH = range(5)
+T_ROWS = 5
 # the net characteristics of the piston's two passages and of the base's two
 NET_PISTON = 0  # Q_0(dp) - Q_1(-dp), R -> C, against p_R - p_C
 NET_BASE = 1  # Q_2(dp) - Q_3(-dp), C -> E, against p_C - p_E
@@ -286,7 +301,7 @@ def passage_flow(dp, T, passage, S):
 
     ``T[passage]`` (the piston's or the base's net characteristic, ``NET_PISTON``,
     ``NET_BASE``: two passages each, solved by :func:`passage_flow_direct`) holds rows (dp,
-    Q, dQ/ddp from the left, from the right) on a grid that is geometric in ``|dp|`` (24 nodes per decade,
+    Q, dQ/ddp from the left, from the right, 1 / interval width) on a grid that is geometric in ``|dp|`` (24 nodes per decade,
     1 mPa ... 1 GPa) with extra nodes exactly at the valve's cracking and lift-stop points,
     where the slope jumps, and a geometric refinement just above them, where a stiff open
     valve meets the holes' square law and the curve bends sharply. Between nodes the function
@@ -300,13 +315,13 @@ def passage_flow(dp, T, passage, S):
         Flow [m^3/s] and dQ/d(dp) [m^3/(s Pa)].
     """
     n = T.shape[2]
-    xs = T[passage, 0]
+    xs = T[passage, T_DP]
     if dp >= xs[n - 1]:
-        q_end = T[passage, 1, n - 1]
+        q_end = T[passage, T_Q, n - 1]
         ratio = math.sqrt(dp / xs[n - 1])
         return q_end * ratio, 0.5 * q_end * ratio / dp
     if dp <= xs[0]:
-        q_end = T[passage, 1, 0]
+        q_end = T[passage, T_Q, 0]
         ratio = math.sqrt(dp / xs[0])
         return q_end * ratio, 0.5 * q_end * ratio / dp
     i = int(S[S_IDX0 + passage])
@@ -345,15 +360,17 @@ def passage_flow(dp, T, passage, S):
     S[S_IDX0 + passage] = i
     x0 = xs[i]
     width = xs[i + 1] - x0
-    t = (dp - x0) / width
-    q0 = T[passage, 1, i]
-    q1 = T[passage, 1, i + 1]
-    m0 = T[passage, 3, i] * width
-    m1 = T[passage, 2, i + 1] * width
+    # the interval's reciprocal width is tabulated: no division on the way to the flow
+    inv_width = T[passage, T_INV_WIDTH, i]
+    t = (dp - x0) * inv_width
+    q0 = T[passage, T_Q, i]
+    q1 = T[passage, T_Q, i + 1]
+    m0 = T[passage, T_SLOPE_RIGHT, i] * width
+    m1 = T[passage, T_SLOPE_LEFT, i + 1] * width
     t2 = t * t
     t3 = t2 * t
     q = (2 * t3 - 3 * t2 + 1) * q0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * q1 + (t3 - t2) * m1
-    dq = ((6 * t2 - 6 * t) * (q0 - q1) + (3 * t2 - 4 * t + 1) * m0 + (3 * t2 - 2 * t) * m1) / width
+    dq = ((6 * t2 - 6 * t) * (q0 - q1) + (3 * t2 - 4 * t + 1) * m0 + (3 * t2 - 2 * t) * m1) * inv_width
     return q, max(dq, 0.0)
 
 
@@ -374,7 +391,7 @@ def specific_volume(p, P):
 
 
 @hot
-def network_flows(p_r, p_c, p_e, opening, P, T, S):
+def network_flows(p_r, p_c, p_e, opening, P, T, S, inv_s_r, inv_s_c):
     """Net flows R -> C and C -> E with their conductances.
 
     The element laws give the volume flow at the upstream state. The chamber balances count
@@ -383,7 +400,9 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S):
     without this the compressed oil (s about 0.997 at 2 MPa) would make the damper's heat
     differ from the work done on it by a few tenths of a percent. The piston's two passages
     and the base's two are looked up as one net characteristic each (``NET_PISTON``,
-    ``NET_BASE``).
+    ``NET_BASE``). ``inv_s_r``, ``inv_s_c`` are ``1 / s(p)`` of R and C: off the vapour
+    floor the equation of state makes that ``nu / V`` (:func:`_residual`), which needs no
+    division after the pressure is known; :func:`network_flows_at` takes them from ``p``.
 
     Returns
     -------
@@ -397,9 +416,15 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S):
     q_ce, g_ce = passage_flow(p_c - p_e, T, NET_BASE, S)
     qsa, gsa = semi_active_flow(p_r - p_c, opening, P)
     q_rc = q_piston + qsa
-    s_rc = specific_volume(p_r if p_r >= p_c else p_c, P)
-    s_ce = specific_volume(p_c, P) if p_c >= p_e else 1.0
-    return q_rc / s_rc, (g_piston + gsa) / s_rc, q_ce / s_ce, g_ce / s_ce, q_rc, q_ce, qsa / s_rc, gsa / s_rc
+    i_rc = inv_s_r if p_r >= p_c else inv_s_c
+    i_ce = inv_s_c if p_c >= p_e else 1.0
+    return q_rc * i_rc, (g_piston + gsa) * i_rc, q_ce * i_ce, g_ce * i_ce, q_rc, q_ce, qsa * i_rc, gsa * i_rc
+
+
+@hot
+def network_flows_at(p_r, p_c, p_e, opening, P, T, S):
+    """:func:`network_flows` at pressures alone (specific volumes from the equation of state)."""
+    return network_flows(p_r, p_c, p_e, opening, P, T, S, 1.0 / specific_volume(p_r, P), 1.0 / specific_volume(p_c, P))
 
 
 @hot
@@ -424,33 +449,28 @@ def oil_pressure(content, volume, P):
     (float, float, float)
         Pressure [Pa], dp/d(nu) [Pa/m^3] (0 while cavitating), void volume [m^3].
     """
-    beta = P[P_BETA]
-    air = P[P_AIR]
-    p0 = P[P_PATM]
-    liquid = (1.0 - air) * content
-    qa = liquid / beta
-    qb = liquid * (1.0 + p0 / beta) - volume
-    qc = air * content * p0
+    inv_content = 1.0 / content
+    qa = P[P_C1] * content
+    qb = P[P_QB] * content - volume
+    qc = P[P_C2] * content
     disc = math.sqrt(qb * qb + 4.0 * qa * qc)
     # qa p^2 - qb p - qc = 0; pick the cancellation-free form of the positive root
     if qb > 0.0:
-        p = (qb + disc) / (2.0 * qa)
+        p = (qb + disc) * (P[P_HALF_BETA_LIQ] * inv_content)
     else:
         p = 2.0 * qc / (disc - qb) if disc - qb > 0.0 else 0.0
-    p_vap = P[P_PVAP]
-    if p <= p_vap:
-        s_vap = (1.0 - air) * (1.0 - (p_vap - p0) / beta) + air * p0 / p_vap
-        return p_vap, 0.0, max(volume - content * s_vap, 0.0)
-    return p, oil_stiffness(content, volume, p, P), 0.0
+    if p <= P[P_PVAP]:
+        return P[P_PVAP], 0.0, max(volume - content * P[P_S_VAP], 0.0)
+    p2 = p * p
+    return p, volume * inv_content * inv_content * p2 / (P[P_C1] * p2 + P[P_C2]), 0.0
 
 
 @hot
 def oil_stiffness(content, volume, p, P):
     """dp/d(nu) of :func:`oil_pressure` at its pressure ``p`` above the vapour floor
     [Pa/m^3]: ``-(V / nu) / (nu s'(p))``, ``s'(p) = -(1 - alpha0) / beta - alpha0 p0 / p^2``."""
-    air = P[P_AIR]
-    ds = -(1.0 - air) / P[P_BETA] - air * P[P_PATM] / (p * p)
-    return -(volume / content) / (content * ds)
+    p2 = p * p
+    return volume * p2 / (content * content * (P[P_C1] * p2 + P[P_C2]))
 
 
 @hot
@@ -480,11 +500,13 @@ def gas_pressure_near(reserve_oil, vg_ref, p_ref, P):
     """
     vg = P[P_VE] - reserve_oil
     if vg > 0.0 and vg_ref > 0.0:
-        e = (vg - vg_ref) / vg_ref
+        inv_ref = 1.0 / vg_ref
+        e = (vg - vg_ref) * inv_ref
         if -1e-3 < e < 1e-3:
             n = P[P_NPOLY]
-            p = p_ref * (1.0 - n * e * (1.0 - 0.5 * (n + 1.0) * e * (1.0 - (n + 2.0) * e / 3.0)))
-            return p, n * p / vg, vg
+            p = p_ref * (1.0 - n * e * (1.0 - 0.5 * (n + 1.0) * e * (1.0 - (n + 2.0) * e * (1.0 / 3.0))))
+            inv_vg = inv_ref * (1.0 - e * (1.0 - e * (1.0 - e)))
+            return p, n * p * inv_vg, vg
     return gas_pressure(reserve_oil, P)
 
 
@@ -531,21 +553,26 @@ def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
     pressure is smooth, so it is extrapolated instead (error ~ h^2 d2p/dt2, a few Pa). A
     cavitating chamber has a flat pressure: there the content is extrapolated.
     """
-    predicted = pressure + d_pressure
-    if void > 0.0 or predicted <= P[P_PVAP]:
+    p = pressure + d_pressure
+    if void > 0.0 or p <= P[P_PVAP]:
         return content + d_content
-    return volume / specific_volume(predicted, P)
+    # V / s(p), s(p) p = ((1 - alpha0) - c1 (p - p0)) p + alpha0 p0
+    return volume * p / ((P[P_LIQ] - P[P_C1] * (p - P[P_PATM])) * p + P[P_C2])
 
 
 @hot
-def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening):
+def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening, inv_vr, inv_vc):
     """Residuals ``nu - nu0 + h Q_out(nu)`` of an implicit stage, the pieces of their
-    Jacobian, the volume flows Q_RC, Q_CE (for the heat rate) and the content flows."""
+    Jacobian, the volume flows Q_RC, Q_CE (for the heat rate) and the content flows;
+    ``inv_vr``, ``inv_vc`` are 1 / V of the chambers [1/m^3]."""
     pr, dpr, void_r = oil_pressure(nur, vr, P)
     pc, dpc, void_c = oil_pressure(nuc, vc, P)
     # the gas law from the substep's start, which S still holds (exact there)
     pe, dpe, vg = gas_pressure_near(P[P_NUTOT] - nur - nuc, S[O_VG], S[O_PE], P)
-    qrc, grc, qce, gce, vrc, vce, qsa, gsa = network_flows(pr, pc, pe, opening, P, T, S)
+    # 1 / s(p) = nu / V off the vapour floor (the equation of state solved); on it s(p_vap)
+    inv_s_r = nur * inv_vr if pr > P[P_PVAP] else P[P_INV_S_VAP]
+    inv_s_c = nuc * inv_vc if pc > P[P_PVAP] else P[P_INV_S_VAP]
+    qrc, grc, qce, gce, vrc, vce, qsa, gsa = network_flows(pr, pc, pe, opening, P, T, S, inv_s_r, inv_s_c)
     rr = nur - nur0 + h * qrc
     rc = nuc - nuc0 - h * qrc + h * qce
     # the heat rate uses volume flows; the linearised starts take the content flows without
@@ -570,7 +597,7 @@ def _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe):
 
 
 @hot
-def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening):
+def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening, inv_vr, inv_vc):
     """Newton's starting point moved by one linearly implicit Euler step.
 
     The flows are continued linearly from the last network evaluation on record (``S_MODEL``:
@@ -593,7 +620,7 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     # the semi-active orifice exactly, at this stage's opening (content flow: over the
     # upstream chamber's specific volume, V / nu away from the vapour floor)
     qsa, gsa = semi_active_flow(pr - pc, opening, P)
-    inv_s = nur / vr if pr >= pc else nuc / vc
+    inv_s = nur * inv_vr if pr >= pc else nuc * inv_vc
     grc = S[M_GRC]
     gce = S[M_GCE]
     qrc = S[M_QRC] + grc * ((pr - pc) - (S[M_PR] - S[M_PC])) + qsa * inv_s
@@ -636,8 +663,10 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     """
     vr = P[P_VR0] - P[P_AR] * x
     vc = P[P_VC0] + P[P_AP] * x
-    scale_r = P[P_BETA] / vr  # residual [m^3] -> pressure-equivalent [Pa]
-    scale_c = P[P_BETA] / vc
+    inv_vr = 1.0 / vr
+    inv_vc = 1.0 / vc
+    scale_r = P[P_BETA] * inv_vr  # residual [m^3] -> pressure-equivalent [Pa]
+    scale_c = P[P_BETA] * inv_vc
     nur = start_r
     nuc = start_c
     if not (nur > 0.0 and nuc > 0.0 and P[P_NUTOT] - nur - nuc > 0.0):
@@ -645,9 +674,9 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
         nuc = base_c
     elif S[S_MODEL] > 0.0 and start_pr > 2.0 * P[P_PVAP] and start_pc > 2.0 * P[P_PVAP]:
         # away from the vapour floor, where the pressures are smooth in the contents
-        nur, nuc = _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, start_pr, start_pc, opening)
+        nur, nuc = _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, start_pr, start_pc, opening, inv_vr, inv_vc)
     rr, rc, pr, dpr, pc, dpc, pe, dpe, qrc, grc, qce, gce, cqrc, cqce, pgrc = _residual(
-        S, P, T, nur, nuc, base_r, base_c, vr, vc, h, opening)
+        S, P, T, nur, nuc, base_r, base_c, vr, vc, h, opening, inv_vr, inv_vc)
     fail = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     if not math.isfinite(pe):
         return fail
@@ -669,7 +698,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
             nuc_t = nuc + step * d_c
             if nur_t > 0.0 and nuc_t > 0.0 and P[P_NUTOT] - nur_t - nuc_t > 0.0:
                 rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, pgrc_t = _residual(
-                    S, P, T, nur_t, nuc_t, base_r, base_c, vr, vc, h, opening)
+                    S, P, T, nur_t, nuc_t, base_r, base_c, vr, vc, h, opening, inv_vr, inv_vc)
                 evaluations += 1
                 merit_t = (rr_t * scale_r) ** 2 + (rc_t * scale_c) ** 2
                 if math.isfinite(pe_t) and merit_t <= (1.0 - 1e-4 * step) * merit:
@@ -974,7 +1003,7 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
         pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap, 2)
         if not math.isfinite(pc):
             return math.nan
-    qrc, grc, qce, gce, vrc, vce, _qsa, _gsa = network_flows(pr, pc, pe, u, P, T, S)
+    qrc, grc, qce, gce, vrc, vce, _qsa, _gsa = network_flows_at(pr, pc, pe, u, P, T, S)
     force, friction = rod_force(pr, pc, v1, P)
     power = vrc * (pr - pc) + vce * (pc - pe) + friction * v1
     S[S_EDISS] += 0.5 * dt * (power + S[O_POWER])
@@ -994,7 +1023,7 @@ def _views(buf):
     t0 = S_SIZE + P_SIZE
     P = buf[p0:t0]
     n = int(P[P_TABLE_N])
-    return buf[:p0], P, buf[t0:t0 + N_TABLES * 4 * n].reshape((N_TABLES, 4, n))
+    return buf[:p0], P, buf[t0:t0 + N_TABLES * T_ROWS * n].reshape((N_TABLES, T_ROWS, n))
 
 
 @kernel

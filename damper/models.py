@@ -220,8 +220,9 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (2, 4, n)
-        For each table the rows dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right.
+    ndarray, shape (2, 5, n)
+        For each table the rows dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right,
+        1 / (dp of the next node - dp) [1/Pa] (rows ``damper._kernels.T_*``).
     """
     def single(i):
         o = k.PASSAGE0 + i * k.PASSAGE_SIZE
@@ -242,7 +243,7 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
     kinks = [kinks[0] + [-x for x in kinks[1]], kinks[2] + [-x for x in kinks[3]]]
     tables = [_refined_table(kk, flow) for kk, flow in zip(kinks, flows)]
     n = max(rows.shape[1] for rows, _ in tables)
-    T = np.empty((len(tables), 4, n))
+    T = np.zeros((len(tables), k.T_ROWS, n))
     for i, ((rows, kink_set), flow) in enumerate(zip(tables, flows)):
         if rows.shape[1] < n:  # pad: split the widest positive interval (in ratio), again and again
             nodes = list(rows[0, rows[0] > 0])
@@ -254,8 +255,22 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
                 extra.append(nodes[j + 1])
             rows = np.concatenate([rows, _passage_rows(np.array(extra), kink_set, flow)], axis=1)
             rows = rows[:, np.argsort(rows[0], kind="stable")]
-        T[i] = rows
+        T[i, :4] = rows
+    # the reciprocal widths, so that a lookup does not divide (0 after the last node)
+    T[:, k.T_INV_WIDTH, :-1] = 1.0 / np.diff(T[:, k.T_DP], axis=1)
     return T
+
+
+def _derive_oil_constants(P: np.ndarray) -> None:
+    """The equation of state's constants the kernels read instead of dividing (``P_LIQ`` ...)."""
+    beta, air, p0, p_vap = P[k.P_BETA], P[k.P_AIR], P[k.P_PATM], P[k.P_PVAP]
+    P[k.P_LIQ] = 1.0 - air
+    P[k.P_QB] = (1.0 - air) * (1.0 + p0 / beta)
+    P[k.P_C1] = (1.0 - air) / beta
+    P[k.P_C2] = air * p0
+    P[k.P_HALF_BETA_LIQ] = 0.5 * beta / (1.0 - air)
+    P[k.P_S_VAP] = k.specific_volume(p_vap, P)
+    P[k.P_INV_S_VAP] = 1.0 / P[k.P_S_VAP]
 
 
 def pack_parameters(params: DamperParameters) -> np.ndarray:
@@ -268,6 +283,7 @@ def pack_parameters(params: DamperParameters) -> np.ndarray:
     P[k.P_PVAP] = oil.vapour_pressure
     P[k.P_BETA] = oil.bulk_modulus
     P[k.P_AIR] = oil.air_fraction
+    _derive_oil_constants(P)
     P[k.P_AP] = geo["piston_area"]
     P[k.P_AROD] = geo["rod_area"]
     P[k.P_AR] = geo["annulus_area"]
@@ -415,7 +431,7 @@ class _Hydraulic(Damper):
         n = int(self._buf[k.S_SIZE + k.P_TABLE_N])
         self._S = self._buf[:k.S_SIZE]
         self._P = self._buf[k.S_SIZE:k.S_SIZE + k.P_SIZE]
-        self._T = self._buf[k.S_SIZE + k.P_SIZE:].reshape(k.N_TABLES, 4, n)
+        self._T = self._buf[k.S_SIZE + k.P_SIZE:].reshape(k.N_TABLES, k.T_ROWS, n)
 
     def copy(self) -> "_Hydraulic":
         """An independent copy with the same state (parameters are immutable and shared)."""

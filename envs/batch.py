@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 
 from damper import LinearDamper
-from damper._kernels import N_TABLES
+from damper._kernels import N_TABLES, T_ROWS
 from damper.models import QuasiStaticDamper, _Hydraulic
 
 from . import _batch_kernels as kern
@@ -323,7 +323,7 @@ class BatchDrive:
         self._kind = kind
         if kind == kern.KIND_LINEAR:
             self._states = self._params = np.zeros((1, 1))
-            self._tables = np.zeros((1, N_TABLES, 4, 1))
+            self._tables = np.zeros((1, N_TABLES, T_ROWS, 1))
             self._set_of = np.zeros(n, dtype=np.int64)
             self._lin_p = np.array([[c.damper.rebound_coefficient, c.damper.compression_coefficient,
                                      c.damper.soft_ratio, math.exp(-h / c.damper.time_constant)] for c in batch.cars])
@@ -336,7 +336,7 @@ class BatchDrive:
             dampers = [batch.cars[first_of[s]].damper for s in range(len(sets))]
             n_max = max(d._T.shape[2] for d in dampers)
             self._params = np.array([d._P for d in dampers])
-            self._tables = np.zeros((len(dampers), N_TABLES, 4, n_max))
+            self._tables = np.zeros((len(dampers), N_TABLES, T_ROWS, n_max))
             for s, d in enumerate(dampers):
                 self._tables[s, :, :, :d._T.shape[2]] = d._T
             self._states = np.zeros((n, dampers[0]._S.size))
