@@ -178,3 +178,36 @@ def test_gas_law_near_a_reference_equals_the_exact_law(params):
         assert near[0] == pytest.approx(exact[0], rel=1e-11), e
         assert near[1] == pytest.approx(exact[1], rel=1e-11), e
         assert near[2] == exact[2]
+
+
+@pytest.mark.parametrize("air", [0.0, 1e-3, 0.05])
+def test_oil_equation_of_state_solves_its_definition(params, air):
+    """The hot path's pressure from oil content against the defining equation nu s(p) = V.
+
+    ``oil_pressure`` solves the quadratic with constants packed once (no division by a
+    parameter on the hot path); here each result is put back into ``specific_volume``, the
+    equation of state written out as it is defined, so the two share no algebra. Rounding
+    only: 1e-12 relative. Its stiffness dp/dnu is checked against the implicit derivative
+    ``-(V / nu) / (nu s'(p))`` (the same rounding) and a central difference (step 1e-7 of the
+    content: truncation ~1e-14 relative, rounding ~1e-9), the content predictor against the
+    inverse (content from pressure) and 1/s = nu/V, which the flows use, follows from it.
+    """
+    d = DynamicDamper(params.replace(**{"oil.air_fraction": air}))
+    P = d._P
+    volume = P[k.P_VR0]
+    p0, beta, p_vap = P[k.P_PATM], P[k.P_BETA], P[k.P_PVAP]
+    for compression in (-5e-2, -1e-3, -1e-5, 0.0, 1e-5, 1e-4, 1e-3, 5e-3, 1e-2):
+        content = volume * (1.0 + compression)
+        p, stiffness, void = k.oil_pressure(content, volume, P)
+        if p > p_vap:
+            assert content * k.specific_volume(p, P) == pytest.approx(volume, rel=1e-12), compression
+            assert void == 0.0
+            ds = -(1.0 - air) / beta - air * p0 / p**2
+            assert stiffness == pytest.approx(-(volume / content) / (content * ds), rel=1e-12), compression
+            step = 1e-7 * content
+            fd = (k.oil_pressure(content + step, volume, P)[0] - k.oil_pressure(content - step, volume, P)[0]) / (2 * step)
+            assert stiffness == pytest.approx(fd, rel=1e-6), compression
+            assert k._predict_content(0.0, 0.0, p, 0.0, 0.0, volume, P) == pytest.approx(content, rel=1e-12)
+        else:  # the oil cannot fill the chamber: a vapour void at the vapour pressure
+            assert p == p_vap and stiffness == 0.0
+            assert void == pytest.approx(volume - content * k.specific_volume(p_vap, P), rel=1e-12)
