@@ -70,7 +70,8 @@ PASSAGE_SIZE = 10
 # offsets inside a passage block
 K_HOLES, DPT_HOLES, K_BLEED, DPT_BLEED, DP0, COMPLIANCE, MAX_LIFT, PERIMETER, PORT_AREA, CD_SQRT = range(10)
 # constants of the oil's equation of state derived from those above (pack_parameters), so
-# that no division by a parameter lies on the path from the contents to the flows
+# that the path from the contents to the flows divides by no parameter (what remains: one
+# division per chamber for the root below about 0.5 MPa, and one for its stiffness)
 P_OIL = PASSAGE0 + 4 * PASSAGE_SIZE
 P_LIQ = P_OIL  # 1 - alpha0 [-]
 P_QB = P_OIL + 1  # (1 - alpha0)(1 + p0 / beta) [-]
@@ -447,7 +448,8 @@ def oil_pressure(content, volume, P):
     Returns
     -------
     (float, float, float)
-        Pressure [Pa], dp/d(nu) [Pa/m^3] (0 while cavitating), void volume [m^3].
+        Pressure [Pa], dp/d(nu) [Pa/m^3] (0 while cavitating), void volume [m^3]; the
+        content must be > 0 (every caller checks it first).
     """
     inv_content = 1.0 / content
     qa = P[P_C1] * content
@@ -461,14 +463,14 @@ def oil_pressure(content, volume, P):
         p = 2.0 * qc / (disc - qb) if disc - qb > 0.0 else 0.0
     if p <= P[P_PVAP]:
         return P[P_PVAP], 0.0, max(volume - content * P[P_S_VAP], 0.0)
-    p2 = p * p
-    return p, volume * inv_content * inv_content * p2 / (P[P_C1] * p2 + P[P_C2]), 0.0
+    return p, oil_stiffness(content, volume, p, P), 0.0
 
 
 @hot
 def oil_stiffness(content, volume, p, P):
     """dp/d(nu) of :func:`oil_pressure` at its pressure ``p`` above the vapour floor
-    [Pa/m^3]: ``-(V / nu) / (nu s'(p))``, ``s'(p) = -(1 - alpha0) / beta - alpha0 p0 / p^2``."""
+    [Pa/m^3]: ``-(V / nu) / (nu s'(p))``, ``s'(p) = -(1 - alpha0) / beta - alpha0 p0 / p^2``,
+    written with one division: ``V p^2 / (nu^2 (c1 p^2 + alpha0 p0))``, ``c1 = (1 - alpha0) / beta``."""
     p2 = p * p
     return volume * p2 / (content * content * (P[P_C1] * p2 + P[P_C2]))
 
@@ -495,8 +497,9 @@ def gas_pressure_near(reserve_oil, vg_ref, p_ref, P):
     """:func:`gas_pressure` from a nearby exact state ``(V_ref, p_ref)``, without exp and log.
 
     With ``e = (V_g - V_ref) / V_ref``, ``p = p_ref (1 + e)^-n`` to third order in ``e``
-    (relative error ``n(n+1)(n+2)(n+3)/24 e^4``, about 2e-12 at |e| = 1e-3); farther away,
-    the exact law. Within a substep the gas volume moves by ~1e-3 of itself at 1 m/s.
+    (relative error ``n(n+1)(n+2)(n+3)/24 e^4``, about 2e-12 at |e| = 1e-3); its slope
+    ``n p / V_g`` takes ``1 / V_g = (1 - e + e^2 - e^3) / V_ref`` (a further ``e^4``, no
+    division on the path from the contents); farther away, the exact law. Within a substep the gas volume moves by ~1e-3 of itself at 1 m/s.
     """
     vg = P[P_VE] - reserve_oil
     if vg > 0.0 and vg_ref > 0.0:

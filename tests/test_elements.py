@@ -1,6 +1,7 @@
 """Flow laws (1)-(4) against closed forms, limits and an independent plate solution."""
 
 import math
+from decimal import Decimal, localcontext
 
 import numpy as np
 import pytest
@@ -180,34 +181,91 @@ def test_gas_law_near_a_reference_equals_the_exact_law(params):
         assert near[2] == exact[2]
 
 
+def _oil_pressure_exact(content, volume, beta, air, p0):
+    """Root of nu s(p) = V in 50-digit decimal arithmetic, from the raw oil parameters.
+
+    ``nu ((1 - a)(1 - (p - p0)/beta) + a p0 / p) = V`` times ``p``: a quadratic
+    ``A p^2 - B p - C = 0`` with ``A = (1 - a) nu / beta``, ``B = (1 - a) nu (1 + p0/beta) - V``,
+    ``C = a p0 nu``; its positive root.
+    """
+    with localcontext() as ctx:
+        ctx.prec = 50
+        nu, v, b, a, q0 = (Decimal(x) for x in (content, volume, beta, air, p0))
+        qa = (1 - a) * nu / b
+        qb = (1 - a) * nu * (1 + q0 / b) - v
+        qc = a * q0 * nu
+        return float((qb + (qb * qb + 4 * qa * qc).sqrt()) / (2 * qa)), qb > 0
+
+
 @pytest.mark.parametrize("air", [0.0, 1e-3, 0.05])
 def test_oil_equation_of_state_solves_its_definition(params, air):
     """The hot path's pressure from oil content against the defining equation nu s(p) = V.
 
     ``oil_pressure`` solves the quadratic with constants packed once (no division by a
-    parameter on the hot path); here each result is put back into ``specific_volume``, the
-    equation of state written out as it is defined, so the two share no algebra. Rounding
-    only: 1e-12 relative. Its stiffness dp/dnu is checked against the implicit derivative
-    ``-(V / nu) / (nu s'(p))`` (the same rounding) and a central difference (step 1e-7 of the
-    content: truncation ~1e-14 relative, rounding ~1e-9), the content predictor against the
-    inverse (content from pressure) and 1/s = nu/V, which the flows use, follows from it.
+    parameter on the hot path). Held against the root computed in 50-digit decimals from the
+    raw parameters (no shared algebra): rel 1e-12 or, where ``B`` is a small difference of
+    volumes (low pressure, and ``B ~ 0``: a cancellation both forms share), a few ``beta eps``
+    absolute (measured 2e-8 Pa at 10 kPa). Contents are taken from target pressures
+    (vapour floor to 15 MPa) so that both root branches are hit for every air fraction. The
+    stiffness against the implicit derivative ``-(V / nu) / (nu s'(p))`` (rounding: 1e-12)
+    and a central difference (a step moving p by 1e-4 of itself: truncation ~1e-9; rounding
+    ~1e-7, the root's absolute error beta 1e-16 over a 1e-4 p difference at 10 kPa; so
+    1e-6); the content predictor inverts the pressure (1e-12); below the floor the
+    void is ``V - nu s(p_vap)``.
     """
     d = DynamicDamper(params.replace(**{"oil.air_fraction": air}))
     P = d._P
     volume = P[k.P_VR0]
     p0, beta, p_vap = P[k.P_PATM], P[k.P_BETA], P[k.P_PVAP]
-    for compression in (-5e-2, -1e-3, -1e-5, 0.0, 1e-5, 1e-4, 1e-3, 5e-3, 1e-2):
-        content = volume * (1.0 + compression)
+    branches = set()
+    targets = np.concatenate([np.geomspace(1.05 * p_vap, 15e6, 40), [0.5 * p_vap]])
+    for target in targets:
+        content = volume / k.specific_volume(target, P)
+        if target < p_vap:  # 2 % less oil than fills the chamber at the vapour pressure
+            content = 0.98 * volume / k.specific_volume(p_vap, P)
         p, stiffness, void = k.oil_pressure(content, volume, P)
-        if p > p_vap:
-            assert content * k.specific_volume(p, P) == pytest.approx(volume, rel=1e-12), compression
+        exact, upper_branch = _oil_pressure_exact(content, volume, beta, air, p0)
+        if target > p_vap:
+            branches.add(upper_branch)
+            # a few ulps of the chamber volume in B cancel: beta eps absolute (7e-7 Pa)
+            assert p == pytest.approx(exact, rel=1e-12, abs=4.0 * beta * np.finfo(float).eps), target
             assert void == 0.0
             ds = -(1.0 - air) / beta - air * p0 / p**2
-            assert stiffness == pytest.approx(-(volume / content) / (content * ds), rel=1e-12), compression
-            step = 1e-7 * content
+            assert stiffness == pytest.approx(-(volume / content) / (content * ds), rel=1e-12, abs=0.0), target
+            step = 1e-4 * p / stiffness
             fd = (k.oil_pressure(content + step, volume, P)[0] - k.oil_pressure(content - step, volume, P)[0]) / (2 * step)
-            assert stiffness == pytest.approx(fd, rel=1e-6), compression
-            assert k._predict_content(0.0, 0.0, p, 0.0, 0.0, volume, P) == pytest.approx(content, rel=1e-12)
+            assert stiffness == pytest.approx(fd, rel=1e-6, abs=0.0), target
+            assert k._predict_content(0.0, 0.0, p, 0.0, 0.0, volume, P) == pytest.approx(content, rel=1e-12, abs=0.0)
         else:  # the oil cannot fill the chamber: a vapour void at the vapour pressure
             assert p == p_vap and stiffness == 0.0
-            assert void == pytest.approx(volume - content * k.specific_volume(p_vap, P), rel=1e-12)
+            expected = volume - content * k.specific_volume(p_vap, P)
+            assert expected > 0.0
+            assert void == pytest.approx(expected, rel=1e-12, abs=0.0)
+    # both forms of the root were checked (without air the root is B / A, B > 0, only)
+    assert branches == ({True} if air == 0.0 else {False, True})
+    assert P[k.P_INV_S_VAP] * k.specific_volume(p_vap, P) == pytest.approx(1.0, rel=1e-15, abs=0.0)
+
+
+def test_flows_from_contents_equal_flows_from_pressures(params):
+    """The flows divide by the upstream chamber's specific volume s(p). The hot path takes 1/s
+    as nu / V (the equation of state solved) and 1/s(p_vap) on the vapour floor; held
+    against ``network_flows_at``, which computes s from the pressure (rounding: 1e-13)."""
+    d = DynamicDamper(params)
+    P, T = d._P, d._T
+    S = np.zeros(k.S_SIZE)
+    vr, vc = P[k.P_VR0], P[k.P_VC0]
+    floor = 0.5 * P[k.P_PVAP]  # a target below the vapour pressure: that chamber cavitates
+    # (a cavitating chamber is the lowest pressure, so the last case puts the reserve below it
+    # to make its 1/s(p_vap) count)
+    for pr_target, pc_target, pe in ((2e6, 0.5e6, 0.3e6), (0.4e6, 1.5e6, 0.3e6), (floor, 0.8e6, 0.3e6),
+                                     (1.2e6, floor, 0.3e6), (floor, floor, 0.1 * P[k.P_PVAP])):
+        nur, nuc = (v / k.specific_volume(max(p, 1.02 * P[k.P_PVAP]), P) * (0.97 if p < P[k.P_PVAP] else 1.0)
+                    for v, p in ((vr, pr_target), (vc, pc_target)))
+        pr = k.oil_pressure(nur, vr, P)[0]
+        pc = k.oil_pressure(nuc, vc, P)[0]
+        inv_r = nur / vr if pr > P[k.P_PVAP] else P[k.P_INV_S_VAP]
+        inv_c = nuc / vc if pc > P[k.P_PVAP] else P[k.P_INV_S_VAP]
+        for opening in (0.0, 0.4):
+            hot = k.network_flows(pr, pc, pe, opening, P, T, S, inv_r, inv_c)
+            reference = k.network_flows_at(pr, pc, pe, opening, P, T, S)
+            np.testing.assert_allclose(hot, reference, rtol=1e-13, atol=0.0)
