@@ -734,6 +734,13 @@ def _run_bench(args) -> int:
     print(f"\nbatch of {n}: dynamic {result.batch[n]:,.0f} car-steps/s = {result.batch[n] / result.batch_linear[n]:.2f} "
           f"of the linear-law batch; {result.batch[n] / result.single['dynamic']:.1f}x the single car; "
           f"{result.batch[n] / result.solve_ivp['car_steps_per_s']:,.0f}x the solve_ivp peer")
+    # the targets of this project's 2-core machine, size by size (a noisy machine: compare runs)
+    for label, meets in (("1,000,000 car-steps/s with the dynamic damper", lambda m: result.batch[m] >= 1e6),
+                         ("half the linear-law batch rate", lambda m: result.batch[m] >= 0.5 * result.batch_linear[m])):
+        met = [m for m in sorted(result.batch) if meets(m)]
+        missed = [m for m in sorted(result.batch) if not meets(m)]
+        print(f"target {label}: met at N = {', '.join(map(str, met)) or 'none'}"
+              + (f"; not at N = {', '.join(map(str, missed))}" if missed else ""))
     print(f"wrote {args.out / 'bench.json'}")
     return 0
 

@@ -152,7 +152,14 @@ def test_qcar_bench_quick(tmp_path, capsys):
     assert main(["bench", "--quick", "--rounds", "1", "--sizes", "1,3", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "bench.json").read_text())
     assert set(data["batch"]) == {"1", "3"} and data["solve_ivp"]["car_steps_per_s"] > 0
-    assert "of the linear-law batch" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "of the linear-law batch" in out
+    # the verdicts follow the figures written (the targets: 1e6 car-steps/s; half the linear law)
+    met = [n for n in ("1", "3") if data["batch"][n] >= 1e6]
+    half = [n for n in ("1", "3") if data["batch"][n] >= 0.5 * data["batch_linear"][n]]
+    for label, sizes in (("1,000,000 car-steps/s", met), ("half the linear-law batch rate", half)):
+        line = next(row for row in out.splitlines() if row.startswith("target") and label in row)
+        assert line.split("met at N = ")[1].split(";")[0] == (", ".join(sizes) or "none"), line
 
 
 def test_a_batch_refuses_to_be_copied_or_pickled():
