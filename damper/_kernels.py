@@ -114,15 +114,13 @@ O_FFRIC = 18  # friction part of it [N]
 O_POWER = 19  # dissipated power [W]
 O_NEWTON = 20  # flow-network evaluations used in the last step (readout "network_evaluations")
 O_SUBSTEPS = 21  # substeps used in the last step
-S_DSTAGE = 22  # pressure change of stage A (one step of h) of the last substep, (R, C) [Pa]
-S_DSTAGE_OLD = 24  # the same one substep earlier
-S_QS_GUESS = 26  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
-S_MODEL = 29  # 1 once a network evaluation is on record (the linearised flows below are set)
+S_QS_GUESS = 22  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
+S_MODEL = 25  # 1 once a network evaluation is on record (the linearised flows below are set)
 # that evaluation's pressures R, C, E [Pa], content flows Q_RC, Q_CE [m^3/s] and their slopes,
 # Q_RC's without the semi-active orifice's part (evaluated afresh at each start's opening)
-M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE = range(30, 37)
-S_CORE = 37  # entries above are the state and readouts
-S_BACKUP = 37  # a copy of them taken at the start of each dynamic step (restored on a retry)
+M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE = range(26, 33)
+S_CORE = 33  # entries above are the state and readouts
+S_BACKUP = 33  # a copy of them taken at the start of each dynamic step (restored on a retry)
 S_SIZE = 2 * S_CORE
 
 # ---- element laws (1)-(3) of Hou et al. (2011), re-exported by damper.elements ----------
@@ -740,12 +738,6 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
 
 
 @kernel
-def _extrapolate(S, i):
-    """Next pressure change of stage A in chamber ``i`` (R 0, C 1) from its last two: ``2 d1 - d0``."""
-    return 2.0 * S[S_DSTAGE + i] - S[S_DSTAGE_OLD + i]
-
-
-@kernel
 def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_mid, opening_end):
     """One substep of extrapolated implicit Euler; False if a Newton solve fails.
 
@@ -756,11 +748,17 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     kink into the stroke, it overshoots by at most 4 % of the jump (two-stage SDIRK and BDF2,
     also second order and L-stable, reach -0.21: 20 % overshoot, found in a test with a
     velocity reversing at 1 m/s). It is one-step, so no history carries a kink forward. The
-    heat is extrapolated in the same way. Stage A's Newton iteration starts from the
-    contents that continue its pressures quadratically; the two half steps start from A's
-    solution (at their midway and at A's end), which is closer (measured on a class C road:
-    6.8 instead of 7.3 network evaluations per step); each start is then moved by a linearly
-    implicit step on the previous stage's flows (4.1 evaluations per step).
+    heat is extrapolated in the same way.
+
+    The stages are solved in the order first half step, full step, second half step, and
+    each start is moved by a linearly implicit step on the flows of the stage solved before
+    it (:func:`_linearised_start`). What that leaves is the flows' curvature between the two
+    stages, so the order that keeps consecutive stages' flows closest needs the fewest
+    evaluations. In the time their mean flow belongs to (the middle of each stage's
+    interval: h/4, h/2 and 3h/4 into the substep; the previous substep's last stage at -h/4)
+    this order moves by h/2, h/4, h/4; full step first moved by 3h/4, h/4, h/2. Measured on a
+    class C road stroke: 3.75 instead of 4.13 network evaluations per step (first stage 1.49,
+    then 1.24 and 1.02), with the force error against a 0.01 Pa reference unchanged or lower.
     """
     nur_n = S[S_NUR]
     nuc_n = S[S_NUC]
@@ -770,38 +768,38 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     vc_end = P[P_VC0] + P[P_AP] * x_end
     vr_mid = P[P_VR0] - P[P_AR] * x_mid
     vc_mid = P[P_VC0] + P[P_AP] * x_mid
-    # A: one step of h, from the pressures that extrapolate A's changes of the last two
-    # substeps quadratically (the stage solutions are smooth in time; error ~ h^3 d3p/dt3)
-    start_r = _predict_content(nur_n, 0.0, pr_n, _extrapolate(S, 0), S[O_VOIDR], vr_end, P)
-    start_c = _predict_content(nuc_n, 0.0, pc_n, _extrapolate(S, 1), S[O_VOIDC], vc_end, P)
-    # the predicted pressures (0: not known, the chamber holds a void)
-    start_pr = pr_n + _extrapolate(S, 0) if S[O_VOIDR] == 0.0 else 0.0
-    start_pc = pc_n + _extrapolate(S, 1) if S[O_VOIDC] == 0.0 else 0.0
-    ok, nur_a, nuc_a, pr_a, pc_a, pe_a, void_ra, void_ca, _a3, qrc_a, qce_a, ev_a = _stage(
-        S, P, T, x_end, h, nur_n, nuc_n, start_r, start_c, start_pr, start_pc, opening_end)
-    if not ok:
-        return False
-    friction_a = friction_force(v_end, P)
-    power_a = qrc_a * (pr_a - pc_a) + qce_a * (pc_a - pe_a) + friction_a * v_end
-    # B: two steps of h/2
-    # B's first half step ends midway: start from the pressures midway between n and A
-    start_r = _predict_content(nur_n, 0.5 * (nur_a - nur_n), pr_n, 0.5 * (pr_a - pr_n), S[O_VOIDR], vr_mid, P)
-    start_c = _predict_content(nuc_n, 0.5 * (nuc_a - nuc_n), pc_n, 0.5 * (pc_a - pc_n), S[O_VOIDC], vc_mid, P)
-    start_pr = 0.5 * (pr_n + pr_a) if S[O_VOIDR] == 0.0 and void_ra == 0.0 else 0.0
-    start_pc = 0.5 * (pc_n + pc_a) if S[O_VOIDC] == 0.0 and void_ca == 0.0 else 0.0
+    # B, the first half step, first: its flows are the nearest to the last evaluation on
+    # record (the previous substep's last stage), from which its start is moved (see below).
+    # Started from the contents that keep the pressures: a start extrapolated from past
+    # substeps' changes needed more evaluations, not fewer (the start's own error is
+    # corrected by the linearised step; what is left is the flows' curvature)
+    start_r = _predict_content(nur_n, 0.0, pr_n, 0.0, S[O_VOIDR], vr_mid, P)
+    start_c = _predict_content(nuc_n, 0.0, pc_n, 0.0, S[O_VOIDC], vc_mid, P)
+    start_pr = pr_n if S[O_VOIDR] == 0.0 else 0.0  # 0: not known, the chamber holds a void
+    start_pc = pc_n if S[O_VOIDC] == 0.0 else 0.0
     ok, nur_b, nuc_b, pr_b, pc_b, pe_b, void_rb, void_cb, _b3, qrc_b, qce_b, ev_b = _stage(
         S, P, T, x_mid, 0.5 * h, nur_n, nuc_n, start_r, start_c, start_pr, start_pc, opening_mid)
     if not ok:
         return False
     friction_b = friction_force(v_mid, P)
     power_b = qrc_b * (pr_b - pc_b) + qce_b * (pc_b - pe_b) + friction_b * v_mid
-    # and the second at A's end, where A's solution differs from its own by the O(h^2) correction
-    start_r = nur_a
-    start_c = nuc_a
+    # A, one step of h: from the pressures continued linearly through n and B
+    start_r = _predict_content(nur_b, nur_b - nur_n, pr_b, pr_b - pr_n, void_rb, vr_end, P)
+    start_c = _predict_content(nuc_b, nuc_b - nuc_n, pc_b, pc_b - pc_n, void_cb, vc_end, P)
+    start_pr = 2.0 * pr_b - pr_n if S[O_VOIDR] == 0.0 and void_rb == 0.0 else 0.0
+    start_pc = 2.0 * pc_b - pc_n if S[O_VOIDC] == 0.0 and void_cb == 0.0 else 0.0
+    ok, nur_a, nuc_a, pr_a, pc_a, pe_a, void_ra, void_ca, _a3, qrc_a, qce_a, ev_a = _stage(
+        S, P, T, x_end, h, nur_n, nuc_n, start_r, start_c, start_pr, start_pc, opening_end)
+    if not ok:
+        return False
+    friction_a = friction_force(v_end, P)
+    power_a = qrc_a * (pr_a - pc_a) + qce_a * (pc_a - pe_a) + friction_a * v_end
+    # C, the second half step, at A's end: from A's solution, which differs from its own by
+    # the O(h^2) correction
     start_pr = pr_a if void_ra == 0.0 else 0.0
     start_pc = pc_a if void_ca == 0.0 else 0.0
     ok, nur_c, nuc_c, pr_c, pc_c, pe_c, _c1, _c2, _c3, qrc_c, qce_c, ev_c = _stage(
-        S, P, T, x_end, 0.5 * h, nur_b, nuc_b, start_r, start_c, start_pr, start_pc, opening_end)
+        S, P, T, x_end, 0.5 * h, nur_b, nuc_b, nur_a, nuc_a, start_pr, start_pc, opening_end)
     if not ok:
         return False
     power_c = qrc_c * (pr_c - pc_c) + qce_c * (pc_c - pe_c) + friction_a * v_end
@@ -815,10 +813,6 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     force = rod_force_with(pr, pc, friction_a, P)  # the friction at the end is stage A's
     friction = friction_a
     power = 2.0 * power_c - power_a
-    S[S_DSTAGE_OLD] = S[S_DSTAGE]
-    S[S_DSTAGE_OLD + 1] = S[S_DSTAGE + 1]
-    S[S_DSTAGE] = pr_a - pr_n
-    S[S_DSTAGE + 1] = pc_a - pc_n
     S[S_NUR] = nur
     S[S_NUC] = nuc
     S[S_EDISS] += h * (power_b + power_c) - h * power_a
