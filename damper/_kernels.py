@@ -119,8 +119,11 @@ S_MODEL = 25  # 1 once a network evaluation is on record (the linearised flows b
 # that evaluation's pressures R, C, E [Pa], content flows Q_RC, Q_CE [m^3/s] and their slopes,
 # Q_RC's without the semi-active orifice's part (evaluated afresh at each start's opening)
 M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE = range(26, 33)
-S_CORE = 33  # entries above are the state and readouts
-S_BACKUP = 33  # a copy of them taken at the start of each dynamic step (restored on a retry)
+# an exact point of the gas law, gas volume [m^3], pressure [Pa], 1 / volume [1/m^3], that
+# the end of each dynamic substep expands about (:func:`gas_pressure_anchored`); 0: none yet
+S_GAS_REF = 33
+S_CORE = 36  # entries above are the state and readouts
+S_BACKUP = 36  # a copy of them taken at the start of each dynamic step (restored on a retry)
 S_SIZE = 2 * S_CORE
 
 # ---- element laws (1)-(3) of Hou et al. (2011), re-exported by damper.elements ----------
@@ -224,6 +227,7 @@ def disc_valve_flow(dp, preload_dp, lift_compliance, max_lift, seat_perimeter, p
 # 1e-5 /Pa * d^2 here (measured: 1 kPa -> 9 Pa -> 1 mPa), so 300 Pa leaves ~1 Pa; at a valve
 # kink, where convergence is linear, at most the update itself: 300 Pa x 8 cm^2 = 0.24 N.
 _TOL_P = 300.0
+_TANH_ONE = 20.0  # tanh(x) rounds to exactly 1.0 for x >= this (checked in the tests)
 _MAX_NEWTON = 25
 
 
@@ -511,6 +515,48 @@ def gas_pressure_near(reserve_oil, vg_ref, p_ref, P):
     return gas_pressure(reserve_oil, P)
 
 
+_GAS_SERIES_E = 5e-3  # |e| up to which gas_pressure_anchored expands (1 + e)^-n
+
+
+@hot
+def gas_pressure_anchored(reserve_oil, S, P):
+    """:func:`gas_pressure` to rounding error, without exp and log: at the end of each substep.
+
+    Expands ``p = p_a (1 + e)^-n``, ``e = (V_g - V_a) / V_a``, about an exact point ``(V_a,
+    p_a)`` of the law (``S[S_GAS_REF]``) to seventh order (``(1 + e)^-n = sum_k binom(-n, k)
+    e^k``, Horner's rule with ratios ``-(n + k - 1) e / k``). The next term, ``1.7 e^8`` for
+    n = 1.2, is below 7e-19 relative for ``|e| < 5e-3`` (4 mm of rod travel with the default
+    gas volume), a few hundred times below an ulp. Farther away it takes the exact law and
+    makes that point the new anchor. The anchor is always exact, so no error is carried from
+    step to step (a chain of expansions about each step's last value would random-walk).
+    The two transcendental calls were ~3 % of the damper's time in a batch.
+
+    Returns
+    -------
+    (float, float, float)
+        Pressure [Pa], dp/d(reserve oil) [Pa/m^3], gas volume [m^3].
+    """
+    vg = P[P_VE] - reserve_oil
+    e = (vg - S[S_GAS_REF]) * S[S_GAS_REF + 2]
+    if vg > 0.0 and S[S_GAS_REF + 1] > 0.0 and -_GAS_SERIES_E < e < _GAS_SERIES_E:
+        n = P[P_NPOLY]
+        s = 1.0 - (n + 6.0) * (1.0 / 7.0) * e
+        s = 1.0 - (n + 5.0) * (1.0 / 6.0) * e * s
+        s = 1.0 - (n + 4.0) * (1.0 / 5.0) * e * s
+        s = 1.0 - (n + 3.0) * 0.25 * e * s
+        s = 1.0 - (n + 2.0) * (1.0 / 3.0) * e * s
+        s = 1.0 - (n + 1.0) * 0.5 * e * s
+        s = 1.0 - n * e * s
+        p = S[S_GAS_REF + 1] * s
+        return p, n * p / vg, vg
+    p, dp, vg = gas_pressure(reserve_oil, P)
+    if vg > 0.0:
+        S[S_GAS_REF] = vg
+        S[S_GAS_REF + 1] = p
+        S[S_GAS_REF + 2] = 1.0 / vg
+    return p, dp, vg
+
+
 @kernel
 def rod_force(p_r, p_c, velocity, P):
     """Rod force, tension positive (resists extension), and its friction part [N].
@@ -523,8 +569,19 @@ def rod_force(p_r, p_c, velocity, P):
 
 @kernel
 def friction_force(velocity, P):
-    """Coulomb friction of rod and piston, smoothed: ``F_c tanh(v / v_s)`` [N]."""
-    return P[P_FC] * math.tanh(velocity / P[P_VS])
+    """Coulomb friction of rod and piston, smoothed: ``F_c tanh(v / v_s)`` [N].
+
+    In double precision tanh(x) is exactly 1 from x = 20 on (1 - tanh(20) = 8e-18, below half
+    an ulp of 1), so there the library call, which was a tenth of the damper's time in a
+    batch, is skipped without changing a bit of the result; most of a road stroke runs
+    faster than 20 v_s (0.1 m/s with the default 5 mm/s).
+    """
+    x = velocity / P[P_VS]
+    if x >= _TANH_ONE:
+        return P[P_FC]
+    if x <= -_TANH_ONE:
+        return -P[P_FC]
+    return P[P_FC] * math.tanh(x)
 
 
 @kernel
@@ -809,7 +866,7 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
         return False
     pr, dpr, void_r = oil_pressure(nur, vr_end, P)
     pc, dpc, void_c = oil_pressure(nuc, vc_end, P)
-    pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
+    pe, dpe, vg = gas_pressure_anchored(P[P_NUTOT] - nur - nuc, S, P)
     force = rod_force_with(pr, pc, friction_a, P)  # the friction at the end is stage A's
     friction = friction_a
     power = 2.0 * power_c - power_a

@@ -181,6 +181,61 @@ def test_gas_law_near_a_reference_equals_the_exact_law(params):
         assert near[2] == exact[2]
 
 
+def test_anchored_gas_law_equals_the_exact_law_to_rounding(params):
+    """The end of each substep expands the gas law to seventh order about an exact anchor:
+    the truncation is below 1e-18 inside |e| < 5e-3, so what is left is the rounding of both
+    sides (a few ulp: 1e-15). Outside, it is the exact law itself and the anchor moves there."""
+    d = DynamicDamper(params)
+    P = d._P
+    S = np.zeros(k.S_SIZE)
+    reserve0 = P[k.P_NUTOT] - d._S[k.S_NUR] - d._S[k.S_NUC]
+    first = k.gas_pressure_anchored(reserve0, S, P)  # no anchor yet: the exact law, anchored
+    assert first == k.gas_pressure(reserve0, P)
+    vg_a = S[k.S_GAS_REF]
+    assert (vg_a, S[k.S_GAS_REF + 1], S[k.S_GAS_REF + 2]) == (first[2], first[0], 1.0 / first[2])
+    for e in (-4.99e-3, -2e-3, -1e-4, 0.0, 3e-7, 1e-3, 4.99e-3):
+        reserve = P[k.P_VE] - vg_a * (1.0 + e)
+        exact = k.gas_pressure(reserve, P)
+        near = k.gas_pressure_anchored(reserve, S, P)
+        assert near[0] == pytest.approx(exact[0], rel=1e-15, abs=0.0), e
+        assert near[1] == pytest.approx(exact[1], rel=1e-15, abs=0.0), e
+        assert near[2] == exact[2]
+        assert S[k.S_GAS_REF] == vg_a  # inside the window the anchor stays
+    reserve = P[k.P_VE] - vg_a * (1.0 + 6e-3)
+    assert k.gas_pressure_anchored(reserve, S, P) == k.gas_pressure(reserve, P)
+    assert S[k.S_GAS_REF] == P[k.P_VE] - reserve
+
+
+def test_gas_pressure_stays_on_the_gas_law_over_a_long_stroke(params):
+    """No drift: after 20000 steps of a stroke that moves the gas by up to 3 % (so the anchor
+    moves many times) the gas pressure is still the exact law's at the state's gas volume."""
+    d = DynamicDamper(params)
+    d.reset(0.0, 0.0)
+    dt = 1e-3
+    t = np.arange(1, 20001) * dt
+    x = 0.02 * np.sin(2 * np.pi * 1.3 * t) * np.sin(2 * np.pi * 0.07 * t)
+    v = np.gradient(x, dt)
+    for xi, vi in zip(x, v):
+        d.step(float(xi), float(vi), dt)
+    S, P = d._S, d._P
+    exact = k.gas_pressure(P[k.P_NUTOT] - S[k.S_NUR] - S[k.S_NUC], P)
+    assert S[k.O_PE] == pytest.approx(exact[0], rel=1e-15, abs=0.0)
+    assert S[k.O_VG] == exact[2]
+
+
+def test_friction_is_the_smoothed_coulomb_law_bit_for_bit(params):
+    """The hot path skips tanh where it rounds to exactly 1: the friction must equal
+    F_c tanh(v / v_s) to the bit everywhere, on both sides of the cut and far beyond it."""
+    P = DynamicDamper(params)._P
+    assert math.tanh(k._TANH_ONE) == 1.0  # the cut is where tanh is already 1.0 in double
+    vs = P[k.P_VS]
+    cut = k._TANH_ONE * vs
+    for v in [0.0, 1e-6, 0.3 * vs, vs, 5 * vs, 18.9 * vs, math.nextafter(cut, 0.0), cut, math.nextafter(cut, 1.0),
+              21 * vs, 0.5, 3.0, 1e3]:
+        for signed in (v, -v):
+            assert k.friction_force(signed, P) == P[k.P_FC] * math.tanh(signed / vs), signed
+
+
 def _oil_pressure_exact(content, volume, beta, air, p0):
     """Root of nu s(p) = V in 50-digit decimal arithmetic, from the raw oil parameters.
 
