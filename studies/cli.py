@@ -739,8 +739,9 @@ def _run_bench(args) -> int:
                          ("half the linear-law batch rate", lambda m: result.batch[m] >= 0.5 * result.batch_linear[m])):
         met = [m for m in sorted(result.batch) if meets(m)]
         missed = [m for m in sorted(result.batch) if not meets(m)]
-        print(f"target {label}: met at N = {', '.join(map(str, met)) or 'none'}"
-              + (f"; not at N = {', '.join(map(str, missed))}" if missed else ""))
+        parts = ([f"met at N = {', '.join(map(str, met))}"] if met else []) + (
+            [f"{'not' if met else 'not met'} at N = {', '.join(map(str, missed))}"] if missed else [])
+        print(f"target {label}: " + "; ".join(parts))
     print(f"wrote {args.out / 'bench.json'}")
     return 0
 

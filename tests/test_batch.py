@@ -159,7 +159,10 @@ def test_qcar_bench_quick(tmp_path, capsys):
     half = [n for n in ("1", "3") if data["batch"][n] >= 0.5 * data["batch_linear"][n]]
     for label, sizes in (("1,000,000 car-steps/s", met), ("half the linear-law batch rate", half)):
         line = next(row for row in out.splitlines() if row.startswith("target") and label in row)
-        assert line.split("met at N = ")[1].split(";")[0] == (", ".join(sizes) or "none"), line
+        missed = [n for n in ("1", "3") if n not in sizes]
+        verdict = "; ".join(([f"met at N = {', '.join(sizes)}"] if sizes else [])
+                            + ([f"{'not' if sizes else 'not met'} at N = {', '.join(missed)}"] if missed else []))
+        assert line.endswith(": " + verdict), line
 
 
 def test_a_batch_refuses_to_be_copied_or_pickled():
