@@ -524,9 +524,10 @@ def gas_pressure_anchored(reserve_oil, S, P):
 
     Expands ``p = p_a (1 + e)^-n``, ``e = (V_g - V_a) / V_a``, about an exact point ``(V_a,
     p_a)`` of the law (``S[S_GAS_REF]``) to seventh order (``(1 + e)^-n = sum_k binom(-n, k)
-    e^k``, Horner's rule with ratios ``-(n + k - 1) e / k``). The next term, ``1.7 e^8`` for
-    n = 1.2, is below 7e-19 relative for ``|e| < 5e-3`` (4 mm of rod travel with the default
-    gas volume), a few hundred times below an ulp. Farther away it takes the exact law and
+    e^k``, Horner's rule with ratios ``-(n + k - 1) e / k``). The next term, ``binom(-n, 8)
+    e^8``, is below 2e-18 relative for ``|e| < 5e-3`` (4 mm of rod travel with the default gas
+    volume) and any exponent the parameter files allow (n <= 1.67; 7e-19 for n = 1.2), a
+    hundred times below an ulp; the seventh-order term itself is at the ulp. Farther away it takes the exact law and
     makes that point the new anchor. The anchor is always exact, so no error is carried from
     step to step (a chain of expansions about each step's last value would random-walk).
     The two transcendental calls were ~3 % of the damper's time in a batch.
@@ -663,7 +664,8 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     ``(nur, nuc)`` (pressures ``pr``, ``pc``, known from the predictor) is solved with that
     linear model: the update a Newton step would make, without evaluating the network. The
     next evaluation, at the point returned, then usually finds the stage converged (measured
-    on a class C road: 4.1 instead of 6.8 evaluations per step). Convergence is still judged
+    on a class C road, stages in the order of :func:`_extrapolated_euler_substep`: 3.75
+    instead of 6.8 evaluations per step). Convergence is still judged
     only on real evaluations, so the stage's accuracy is what ``_TOL_P`` gives.
 
     Returns
@@ -798,8 +800,9 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
 def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_mid, opening_end):
     """One substep of extrapolated implicit Euler; False if a Newton solve fails.
 
-    For ``dnu/dt = -Q_out(nu, t)``: one implicit-Euler step of ``h`` gives ``nu_A``, two of
-    ``h/2`` give ``nu_B``; ``nu^(n+1) = 2 nu_B - nu_A`` (Richardson extrapolation). The
+    For ``dnu/dt = -Q_out(nu, t)``: one implicit-Euler step of ``h`` (stage A) gives ``nu_A``,
+    two of ``h/2`` (stages B and C) give ``nu_C``; ``nu^(n+1) = 2 nu_C - nu_A`` (Richardson
+    extrapolation). The
     result is second order and L-stable, ``R(z) = 2/(1 - z/2)^2 - 1/(1 - z)``, with
     ``R(z) >= -0.04`` for all real ``z < 0``: when a bump stop or a landing tyre puts a
     kink into the stroke, it overshoots by at most 4 % of the jump (two-stage SDIRK and BDF2,

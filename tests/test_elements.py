@@ -181,12 +181,16 @@ def test_gas_law_near_a_reference_equals_the_exact_law(params):
         assert near[2] == exact[2]
 
 
-def test_anchored_gas_law_equals_the_exact_law_to_rounding(params):
+@pytest.mark.parametrize("n_poly", [1.0, 1.2, 1.4, 1.67])
+def test_anchored_gas_law_equals_the_exact_law_to_rounding(params, n_poly):
     """The end of each substep expands the gas law to seventh order about an exact anchor:
-    the truncation is below 1e-18 inside |e| < 5e-3, so what is left is the rounding of both
-    sides (a few ulp: 1e-15). Outside, it is the exact law itself and the anchor moves there."""
+    the truncation is below 2e-18 inside |e| < 5e-3 for every exponent the parameter files
+    allow (1 ... 1.67), so what is left is the rounding of both sides (a few ulp: 1e-15; the
+    seventh-order term is itself at the ulp, so this cannot tell sixth order from seventh).
+    Outside, it is the exact law itself and the anchor moves there."""
     d = DynamicDamper(params)
-    P = d._P
+    P = d._P.copy()
+    P[k.P_NPOLY] = n_poly  # the gas law alone: the other packed values do not depend on n
     S = np.zeros(k.S_SIZE)
     reserve0 = P[k.P_NUTOT] - d._S[k.S_NUR] - d._S[k.S_NUC]
     first = k.gas_pressure_anchored(reserve0, S, P)  # no anchor yet: the exact law, anchored
