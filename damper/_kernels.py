@@ -527,8 +527,8 @@ def gas_pressure_anchored(reserve_oil, S, P):
     e^k``, Horner's rule with ratios ``-(n + k - 1) e / k``). The next term, ``binom(-n, 8)
     e^8``, is below 2e-18 relative for ``|e| < 5e-3`` (4 mm of rod travel with the default gas
     volume) and any exponent the parameter files allow (n <= 1.67; 7e-19 for n = 1.2), a
-    hundred times below an ulp; the seventh-order term itself is at the ulp. Farther away it takes the exact law and
-    makes that point the new anchor. The anchor is always exact, so no error is carried from
+    hundred times below an ulp; the seventh-order term itself is at the ulp. Farther away it
+    takes the exact law and makes that point the new anchor. The anchor is always exact, so no error is carried from
     step to step (a chain of expansions about each step's last value would random-walk).
     The two transcendental calls were ~3 % of the damper's time in a batch.
 
@@ -573,8 +573,8 @@ def friction_force(velocity, P):
     """Coulomb friction of rod and piston, smoothed: ``F_c tanh(v / v_s)`` [N].
 
     In double precision tanh(x) is exactly 1 from x = 20 on (1 - tanh(20) = 8e-18, below half
-    an ulp of 1), so there the library call, which was a tenth of the damper's time in a
-    batch, is skipped without changing a bit of the result; most of a road stroke runs
+    an ulp of 1), so there the library call, about 7 % of the damper's time in a batch
+    (profiled), is skipped without changing a bit of the result; most of a road stroke runs
     faster than 20 v_s (0.1 m/s with the default 5 mm/s).
     """
     x = velocity / P[P_VS]
