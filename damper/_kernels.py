@@ -224,9 +224,12 @@ def disc_valve_flow(dp, preload_dp, lift_compliance, max_lift, seat_perimeter, p
 
 # Newton stops once its next update is below _TOL_P in pressure terms and applies that
 # update without another evaluation. Newton's error after an update d is quadratic, about
-# 1e-5 /Pa * d^2 here (measured: 1 kPa -> 9 Pa -> 1 mPa), so 300 Pa leaves ~1 Pa; at a valve
-# kink, where convergence is linear, at most the update itself: 300 Pa x 8 cm^2 = 0.24 N.
-_TOL_P = 300.0
+# 1e-5 /Pa * d^2 here (measured: 1 kPa -> 9 Pa -> 1 mPa), so 1 kPa leaves ~10 Pa; at a valve
+# kink, where convergence is linear, at most the update itself: 1 kPa x 8 cm^2 = 0.8 N. The
+# budget is the time step's own error: on a recorded class C stroke the 1 ms step is 1.92 N
+# RMS (15 N max) from a 1/16 ms reference, the Newton tolerance adds 0.057 N RMS against a
+# 0.01 Pa one (0.024 N at 300 Pa, which needed 3.75 instead of 3.52 evaluations per step).
+_TOL_P = 1000.0
 _TANH_ONE = 20.0  # tanh(x) rounds to exactly 1.0 for x >= this (checked in the tests)
 _MAX_NEWTON = 25
 
@@ -664,8 +667,9 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     ``(nur, nuc)`` (pressures ``pr``, ``pc``, known from the predictor) is solved with that
     linear model: the update a Newton step would make, without evaluating the network. The
     next evaluation, at the point returned, then usually finds the stage converged (measured
-    on a class C road, stages in the order of :func:`_extrapolated_euler_substep`: 3.75
-    instead of 6.8 evaluations per step). Convergence is still judged
+    on a class C road at a 300 Pa tolerance, stages in the order of
+    :func:`_extrapolated_euler_substep`: 3.75 instead of 6.8 evaluations per step; 3.52 at
+    today's 1 kPa). Convergence is still judged
     only on real evaluations, so the stage's accuracy is what ``_TOL_P`` gives.
 
     Returns
@@ -817,8 +821,9 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     evaluations. In the time their mean flow belongs to (the middle of each stage's
     interval: h/4, h/2 and 3h/4 into the substep; the previous substep's last stage at -h/4)
     this order moves by h/2, h/4, h/4; full step first moved by 3h/4, h/4, h/2. Measured on a
-    class C road stroke: 3.75 instead of 4.13 network evaluations per step (first stage 1.49,
-    then 1.24 and 1.02), with the force error against a 0.01 Pa reference unchanged or lower.
+    class C road stroke at a 300 Pa tolerance: 3.75 instead of 4.13 network evaluations per
+    step (first stage 1.49, then 1.24 and 1.02), with the force error against a 0.01 Pa
+    reference unchanged or lower; at 1 kPa, 3.52 (1.32, 1.18, 1.01).
     """
     nur_n = S[S_NUR]
     nuc_n = S[S_NUC]
