@@ -504,7 +504,8 @@ def gas_pressure_near(reserve_oil, vg_ref, p_ref, P):
     With ``e = (V_g - V_ref) / V_ref``, ``p = p_ref (1 + e)^-n`` to third order in ``e``
     (relative error ``n(n+1)(n+2)(n+3)/24 e^4``, about 2e-12 at |e| = 1e-3); its slope
     ``n p / V_g`` takes ``1 / V_g = (1 - e + e^2 - e^3) / V_ref`` (a further ``e^4``, no
-    division on the path from the contents); farther away, the exact law. Within a substep the gas volume moves by ~1e-3 of itself at 1 m/s.
+    division on the path from the contents); farther away, the exact law. Within a substep
+    the gas volume moves by ~1e-3 of itself at 1 m/s.
     """
     vg = P[P_VE] - reserve_oil
     if vg > 0.0 and vg_ref > 0.0:
@@ -669,7 +670,7 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     next evaluation, at the point returned, then usually finds the stage converged (measured
     on a class C road at a 300 Pa tolerance, stages in the order of
     :func:`_extrapolated_euler_substep`: 3.75 instead of 6.8 evaluations per step; 3.52 at
-    today's 1 kPa). Convergence is still judged
+    the 1 kPa now used). Convergence is still judged
     only on real evaluations, so the stage's accuracy is what ``_TOL_P`` gives.
 
     Returns
