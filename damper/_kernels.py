@@ -34,11 +34,25 @@ from numba import njit
 # nothing; with it, every view and call did an atomic increment and decrement of the array's
 # count, measured as 20-40 % of a dynamic step (and a cache line that two threads stepping
 # cars of one batch would fight over).
-kernel = njit(cache=True, _nrt=False)
+#
+# Two compiler options make the kernels' arithmetic IEEE arithmetic and nothing more:
+# * ``error_model="numpy"``: a division by zero gives inf or NaN as IEEE says, instead of
+#   numba's Python-style check and raise around every division (a compare and a branch
+#   each, a tenth of the instructions); every result that can be non-finite is checked
+#   (``math.isfinite``, the NaN the wrappers turn into a named error);
+# * ``fastmath={"contract"}``: a product added to another term may be one fused multiply-add,
+#   rounded once instead of twice (never less accurate; no reassociation, no approximate
+#   functions, NaN and inf kept). Measured on a recorded road stroke: the two together make a
+#   dynamic step 7 % faster (median of interleaved replays); the force moves by 2e-9 N at most
+#   and the dissipated energy not in its ninth digit.
+# A car stepped alone and in a batch runs these same compiled kernels, so they still agree
+# bit for bit.
+_IEEE = dict(error_model="numpy", fastmath={"contract"})
+kernel = njit(cache=True, _nrt=False, **_IEEE)
 # the flow network's pieces, evaluated ~7 times per step, are inlined by numba itself: as
 # calls (LLVM left most of them so) each passed its arrays as structs on the stack and
 # returned its tuple through memory, ~20 % of a dynamic step
-hot = njit(cache=True, _nrt=False, inline="always")
+hot = njit(cache=True, _nrt=False, inline="always", **_IEEE)
 
 # ---- packed parameters --------------------------------------------------------------
 P_RHO = 0  # oil density [kg/m^3]

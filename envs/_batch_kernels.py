@@ -27,7 +27,7 @@ from numba import njit, types  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
 
 import damper._kernels as _damper_kernels  # noqa: E402
-from damper._kernels import P_MAX_SUBSTEP, P_TABLE_N, dynamic_step, kernel, quasi_static_step  # noqa: E402
+from damper._kernels import P_MAX_SUBSTEP, P_TABLE_N, dynamic_step, quasi_static_step  # noqa: E402
 
 KIND_DYNAMIC, KIND_QUASI_STATIC, KIND_LINEAR = 0, 1, 2
 ERR_NONE, ERR_TYRE, ERR_DAMPER = 0, 1, 2
@@ -40,7 +40,9 @@ LP_REB, LP_COMP, LP_SOFT, LP_DECAY = 0, 1, 2, 3
 LS_OPEN, LS_ENERGY, LS_FORCE, LS_VEL = 0, 1, 2, 3
 
 
-@kernel
+# compiled without the damper kernels' fused multiply-adds: it must round as the Python
+# LinearDamper.step that a single car runs does
+@njit(cache=True, _nrt=False)
 def linear_step(p, s, velocity, dt, command):
     """:meth:`damper.LinearDamper.step` on arrays (its operations, in its order)."""
     s[LS_OPEN] = command + (s[LS_OPEN] - command) * p[LP_DECAY]
