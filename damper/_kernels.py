@@ -591,16 +591,23 @@ def friction_force(velocity, P):
     """Coulomb friction of rod and piston, smoothed: ``F_c tanh(v / v_s)`` [N].
 
     In double precision tanh(x) is exactly 1 from x = 20 on (1 - tanh(20) = 8e-18, below half
-    an ulp of 1), so there the library call, about 7 % of the damper's time in a batch
-    (profiled), is skipped without changing a bit of the result; most of a road stroke runs
-    faster than 20 v_s (0.1 m/s with the default 5 mm/s).
+    an ulp of 1): there the result is +-F_c exactly, with no library call; most of a road
+    stroke runs faster than 20 v_s (0.1 m/s with the default 5 mm/s). Below that,
+    ``tanh|x| = (1 - e) / (1 + e)`` with ``e = exp(-2|x|)``: libm's tanh goes through expm1,
+    which with tanh itself was about 6 % of the damper's time in a 1000-car batch (profiled);
+    exp is cheaper. The form is exact but for five roundings (exp, ``1 - e``, ``1 + e``, the
+    quotient, the product with F_c), each at most half an ulp of a number up to 1: within
+    6e-16 F_c of the exact law (measured: 2.7e-16 F_c at most against libm's tanh), 3e-14 N
+    for the default F_c (checked in the tests).
     """
     x = velocity / P[P_VS]
     if x >= _TANH_ONE:
         return P[P_FC]
     if x <= -_TANH_ONE:
         return -P[P_FC]
-    return P[P_FC] * math.tanh(x)
+    e = math.exp(-2.0 * abs(x))
+    magnitude = P[P_FC] * ((1.0 - e) / (1.0 + e))
+    return magnitude if x >= 0.0 else -magnitude
 
 
 @kernel

@@ -227,17 +227,26 @@ def test_gas_pressure_stays_on_the_gas_law_over_a_long_stroke(params):
     assert S[k.O_VG] == exact[2]
 
 
-def test_friction_is_the_smoothed_coulomb_law_bit_for_bit(params):
-    """The hot path skips tanh where it rounds to exactly 1: the friction must equal
-    F_c tanh(v / v_s) to the bit everywhere, on both sides of the cut and far beyond it."""
+def test_friction_is_the_smoothed_coulomb_law(params):
+    """The friction is F_c tanh(v / v_s): exactly +-F_c from the cut on (where tanh is 1.0 in
+    double), and below it within eight half-ulps of 1, times F_c, of libm's F_c tanh(v / v_s):
+    five roundings in the kernel's exp form, up to three in the reference (tanh within an
+    ulp, the product). Odd, and exactly 0 at rest."""
     P = DynamicDamper(params)._P
     assert math.tanh(k._TANH_ONE) == 1.0  # the cut is where tanh is already 1.0 in double
-    vs = P[k.P_VS]
+    vs, fc = P[k.P_VS], P[k.P_FC]
     cut = k._TANH_ONE * vs
-    for v in [0.0, 1e-6, 0.3 * vs, vs, 5 * vs, 18.9 * vs, math.nextafter(cut, 0.0), cut, math.nextafter(cut, 1.0),
-              21 * vs, 0.5, 3.0, 1e3]:
+    for v in [math.nextafter(cut, 0.0), cut, math.nextafter(cut, 1.0), 21 * vs, 0.5, 3.0, 1e3]:
         for signed in (v, -v):
-            assert k.friction_force(signed, P) == P[k.P_FC] * math.tanh(signed / vs), signed
+            assert k.friction_force(signed, P) == fc * math.tanh(signed / vs), signed
+    speeds = np.concatenate([np.geomspace(1e-12, cut, 4000), np.linspace(0.0, cut, 4001)])
+    worst = 0.0
+    for v in speeds:
+        f = k.friction_force(float(v), P)
+        assert k.friction_force(float(-v), P) == -f
+        worst = max(worst, abs(f - fc * math.tanh(v / vs)) / fc)
+    assert k.friction_force(0.0, P) == 0.0
+    assert worst <= 8 * 2.0 ** -53, worst
 
 
 def _oil_pressure_exact(content, volume, beta, air, p0):
