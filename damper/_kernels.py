@@ -49,9 +49,9 @@ from numba import njit
 # bit for bit.
 _IEEE = dict(error_model="numpy", fastmath={"contract"})
 kernel = njit(cache=True, _nrt=False, **_IEEE)
-# the flow network's pieces, evaluated ~7 times per step, are inlined by numba itself: as
-# calls (LLVM left most of them so) each passed its arrays as structs on the stack and
-# returned its tuple through memory, ~20 % of a dynamic step
+# the flow network's pieces, evaluated ~7 times per step, and the stage solver are inlined
+# by numba itself: as calls (LLVM left most of them so) each passed its arrays as structs on
+# the stack and returned its tuple through memory, ~20 % of a dynamic step
 hot = njit(cache=True, _nrt=False, inline="always", **_IEEE)
 
 # ---- packed parameters --------------------------------------------------------------
@@ -725,7 +725,7 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     return nur, nuc
 
 
-@kernel
+@hot
 def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, opening):
     """Solve one implicit stage ``nu - base + h Q_out(nu) = 0`` for the contents of R and C.
 
@@ -878,36 +878,55 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     # record (the previous substep's last stage), from which its start is moved (see below).
     # Started from the contents that keep the pressures: a start extrapolated from past
     # substeps' changes needed more evaluations, not fewer (the start's own error is
-    # corrected by the linearised step; what is left is the flows' curvature)
+    # corrected by the linearised step; what is left is the flows' curvature).
+    # The three stages go through one loop, so the stage solver is inlined once: no call
+    # with its arrays and tuple passed through memory, and no three copies (measured: 6 %
+    # off a step against three calls)
+    x_s = x_mid
+    h_s = 0.5 * h
+    base_r = nur_n
+    base_c = nuc_n
+    opening_s = opening_mid
     start_r = _predict_content(nur_n, 0.0, pr_n, 0.0, S[O_VOIDR], vr_mid, P)
     start_c = _predict_content(nuc_n, 0.0, pc_n, 0.0, S[O_VOIDC], vc_mid, P)
     start_pr = pr_n if S[O_VOIDR] == 0.0 else 0.0  # 0: not known, the chamber holds a void
     start_pc = pc_n if S[O_VOIDC] == 0.0 else 0.0
-    ok, nur_b, nuc_b, pr_b, pc_b, pe_b, void_rb, void_cb, _b3, qrc_b, qce_b, ev_b = _stage(
-        S, P, T, x_mid, 0.5 * h, nur_n, nuc_n, start_r, start_c, start_pr, start_pc, opening_mid)
-    if not ok:
-        return False
+    nur_b = nuc_b = pr_b = pc_b = pe_b = void_rb = void_cb = qrc_b = qce_b = 0.0
+    nur_a = nuc_a = pr_a = pc_a = pe_a = void_ra = void_ca = qrc_a = qce_a = 0.0
+    ev_b = ev_a = 0
+    for which in range(3):
+        ok, nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, _g, qrc_s, qce_s, ev_s = _stage(
+            S, P, T, x_s, h_s, base_r, base_c, start_r, start_c, start_pr, start_pc, opening_s)
+        if not ok:
+            return False
+        if which == 0:
+            nur_b, nuc_b, pr_b, pc_b, pe_b, void_rb, void_cb, qrc_b, qce_b, ev_b = (
+                nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, qrc_s, qce_s, ev_s)
+            # A, one step of h: from the pressures continued linearly through n and B
+            x_s = x_end
+            h_s = h
+            opening_s = opening_end
+            start_r = _predict_content(nur_b, nur_b - nur_n, pr_b, pr_b - pr_n, void_rb, vr_end, P)
+            start_c = _predict_content(nuc_b, nuc_b - nuc_n, pc_b, pc_b - pc_n, void_cb, vc_end, P)
+            start_pr = 2.0 * pr_b - pr_n if S[O_VOIDR] == 0.0 and void_rb == 0.0 else 0.0
+            start_pc = 2.0 * pc_b - pc_n if S[O_VOIDC] == 0.0 and void_cb == 0.0 else 0.0
+        elif which == 1:
+            nur_a, nuc_a, pr_a, pc_a, pe_a, void_ra, void_ca, qrc_a, qce_a, ev_a = (
+                nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, qrc_s, qce_s, ev_s)
+            # C, the second half step, at A's end: from A's solution, which differs from
+            # its own by the O(h^2) correction
+            h_s = 0.5 * h
+            base_r = nur_b
+            base_c = nuc_b
+            start_r = nur_a
+            start_c = nuc_a
+            start_pr = pr_a if void_ra == 0.0 else 0.0
+            start_pc = pc_a if void_ca == 0.0 else 0.0
+    nur_c, nuc_c, pr_c, pc_c, pe_c, qrc_c, qce_c, ev_c = nur_s, nuc_s, pr_s, pc_s, pe_s, qrc_s, qce_s, ev_s
     friction_b = friction_force(v_mid, P)
     power_b = qrc_b * (pr_b - pc_b) + qce_b * (pc_b - pe_b) + friction_b * v_mid
-    # A, one step of h: from the pressures continued linearly through n and B
-    start_r = _predict_content(nur_b, nur_b - nur_n, pr_b, pr_b - pr_n, void_rb, vr_end, P)
-    start_c = _predict_content(nuc_b, nuc_b - nuc_n, pc_b, pc_b - pc_n, void_cb, vc_end, P)
-    start_pr = 2.0 * pr_b - pr_n if S[O_VOIDR] == 0.0 and void_rb == 0.0 else 0.0
-    start_pc = 2.0 * pc_b - pc_n if S[O_VOIDC] == 0.0 and void_cb == 0.0 else 0.0
-    ok, nur_a, nuc_a, pr_a, pc_a, pe_a, void_ra, void_ca, _a3, qrc_a, qce_a, ev_a = _stage(
-        S, P, T, x_end, h, nur_n, nuc_n, start_r, start_c, start_pr, start_pc, opening_end)
-    if not ok:
-        return False
     friction_a = friction_force(v_end, P)
     power_a = qrc_a * (pr_a - pc_a) + qce_a * (pc_a - pe_a) + friction_a * v_end
-    # C, the second half step, at A's end: from A's solution, which differs from its own by
-    # the O(h^2) correction
-    start_pr = pr_a if void_ra == 0.0 else 0.0
-    start_pc = pc_a if void_ca == 0.0 else 0.0
-    ok, nur_c, nuc_c, pr_c, pc_c, pe_c, _c1, _c2, _c3, qrc_c, qce_c, ev_c = _stage(
-        S, P, T, x_end, 0.5 * h, nur_b, nuc_b, nur_a, nuc_a, start_pr, start_pc, opening_end)
-    if not ok:
-        return False
     power_c = qrc_c * (pr_c - pc_c) + qce_c * (pc_c - pe_c) + friction_a * v_end
     nur = 2.0 * nur_c - nur_a
     nuc = 2.0 * nuc_c - nuc_a
