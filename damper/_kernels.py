@@ -49,8 +49,8 @@ from numba import njit
 # bit for bit.
 _IEEE = dict(error_model="numpy", fastmath={"contract"})
 kernel = njit(cache=True, _nrt=False, **_IEEE)
-# the flow network's pieces, evaluated ~7 times per step, and the stage solver are inlined
-# by numba itself: as calls (LLVM left most of them so) each passed its arrays as structs on
+# the flow network's pieces, evaluated ~7 times per step, the stage solver and the substep
+# are inlined by numba itself: as calls (LLVM left most of them so) each passed its arrays as structs on
 # the stack and returned its tuple through memory, ~20 % of a dynamic step
 hot = njit(cache=True, _nrt=False, inline="always", **_IEEE)
 
@@ -841,7 +841,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     return True, nur, nuc, pr, pc, pe, void_r, void_c, vg, qrc, qce, evaluations
 
 
-@kernel
+@hot
 def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_mid, opening_end):
     """One substep of extrapolated implicit Euler; False if a Newton solve fails.
 
