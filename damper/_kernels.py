@@ -50,8 +50,8 @@ from numba import njit
 _IEEE = dict(error_model="numpy", fastmath={"contract"})
 kernel = njit(cache=True, _nrt=False, **_IEEE)
 # the flow network's pieces, evaluated ~7 times per step, the stage solver and the substep
-# are inlined by numba itself: as calls (LLVM left most of them so) each passed its arrays as structs on
-# the stack and returned its tuple through memory, ~20 % of a dynamic step
+# are inlined by numba itself: as calls (LLVM left most of them so) each passed its arrays
+# as structs on the stack and returned its tuple through memory, ~20 % of a dynamic step
 hot = njit(cache=True, _nrt=False, inline="always", **_IEEE)
 
 # ---- packed parameters --------------------------------------------------------------
