@@ -38,13 +38,17 @@ from numba import njit
 # Two compiler options make the kernels' arithmetic IEEE arithmetic and nothing more:
 # * ``error_model="numpy"``: a division by zero gives inf or NaN as IEEE says, instead of
 #   numba's Python-style check and raise around every division (a compare and a branch
-#   each, a tenth of the instructions); every result that can be non-finite is checked
-#   (``math.isfinite``, the NaN the wrappers turn into a named error);
+#   each, a tenth of the instructions). The step's results that can go non-finite are
+#   checked (``math.isfinite``; the NaN the wrappers turn into a named error), and the
+#   inputs the laws divide by are checked where parameters are packed and tables built;
 # * ``fastmath={"contract"}``: a product added to another term may be one fused multiply-add,
-#   rounded once instead of twice (never less accurate; no reassociation, no approximate
-#   functions, NaN and inf kept). Measured on a recorded road stroke: the two together make a
-#   dynamic step 7 % faster (median of interleaved replays); the force moves by 2e-9 N at most
-#   and the dissipated energy not in its ninth digit.
+#   rounded once instead of twice (no reassociation, no approximate functions, NaN and inf
+#   kept). Each fused operation is at least as accurate, but which ones fuse depends on the
+#   code's layout, and a difference that cancelled exactly between two separately rounded
+#   terms may no longer: an edit can move results in the last bits. Measured on a recorded
+#   road stroke: the two together make a dynamic step 7 % faster (median of interleaved
+#   replays); against the unfused code the force moves by at most 6e-10 of its value (2e-7 N
+#   on a harsh semi-active road) and the dissipated energy not in its ninth digit.
 # A car stepped alone and in a batch runs these same compiled kernels, so they still agree
 # bit for bit.
 _IEEE = dict(error_model="numpy", fastmath={"contract"})
@@ -164,7 +168,8 @@ def orifice_flow(dp, conductance, dp_transition):
     conductance : float
         K = C_d A sqrt(2/rho) of all holes of the set together [m^3/s/Pa^0.5].
     dp_transition : float
-        dp_t [Pa], > 0.
+        dp_t [Pa], > 0 (not checked here: 0 gives NaN at dp = 0; the parameter packing
+        rejects a set whose dp_t is not a finite positive number).
 
     Returns
     -------
@@ -209,7 +214,7 @@ def disc_valve_flow(dp, preload_dp, lift_compliance, max_lift, seat_perimeter, p
     seat_perimeter : float
         l_b [m].
     port_area : float
-        A_port [m^2].
+        A_port [m^2], > 0.
     cd_sqrt : float
         C_d sqrt(2/rho) [m^1.5/kg^0.5].
 
@@ -226,10 +231,12 @@ def disc_valve_flow(dp, preload_dp, lift_compliance, max_lift, seat_perimeter, p
         lift = max_lift
         dlift = 0.0
     curtain = seat_perimeter * lift
-    inv = 1.0 / (port_area * port_area) + 1.0 / (curtain * curtain)
-    area = 1.0 / math.sqrt(inv)
-    # dA/dcurtain = A^3 / curtain^3
-    darea = area * area * area / (curtain * curtain * curtain) * seat_perimeter * dlift
+    # A = curtain w, w = A_port / hypot(A_port, curtain): no division by the curtain, so a
+    # lift that rounds to 0 (a stiff spring, a tiny stop) gives a closed area, not 0/0
+    w = port_area / math.hypot(port_area, curtain)
+    area = curtain * w
+    # dA/dcurtain = (A / curtain)^3 = w^3
+    darea = w * w * w * seat_perimeter * dlift
     root = math.sqrt(dp)
     q = cd_sqrt * area * root
     dq = cd_sqrt * (darea * root + 0.5 * area / root)
@@ -597,8 +604,8 @@ def friction_force(velocity, P):
     which with tanh itself was about 6 % of the damper's time in a 1000-car batch (profiled);
     exp is cheaper. The form is exact but for five roundings (exp, ``1 - e``, ``1 + e``, the
     quotient, the product with F_c), each at most half an ulp of a number up to 1: within
-    6e-16 F_c of the exact law (measured: 2.7e-16 F_c at most against libm's tanh), 3e-14 N
-    for the default F_c (checked in the tests).
+    6e-16 F_c of the exact law (measured: 2.7e-16 F_c at most against libm's tanh; the test
+    allows 8 half-ulps, 8.9e-16 F_c).
     """
     x = velocity / P[P_VS]
     if x >= _TANH_ONE:
@@ -606,8 +613,7 @@ def friction_force(velocity, P):
     if x <= -_TANH_ONE:
         return -P[P_FC]
     e = math.exp(-2.0 * abs(x))
-    magnitude = P[P_FC] * ((1.0 - e) / (1.0 + e))
-    return magnitude if x >= 0.0 else -magnitude
+    return math.copysign(P[P_FC] * ((1.0 - e) / (1.0 + e)), x)  # odd, as tanh: -0.0 at v = -0.0
 
 
 @kernel
@@ -948,6 +954,22 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     return True
 
 
+@hot
+def stroke_turn(x0, x1, v1, dt):
+    """Where the stroke of a host step from ``x0`` to ``x1`` turns [m]; ``x1`` if it does not.
+
+    The quadratic of :func:`dynamic_step`, ``x(s) = x0 + lin s + quad s^2``, reverses inside
+    the step where its slopes at the two ends (``lin`` and ``lin + 2 quad``) differ in sign,
+    at ``s = -lin / (2 quad)``, reaching ``x0 - lin^2 / (4 quad)``, beyond both samples. A
+    velocity far from ``(x1 - x0) / dt`` can carry it out of the damper's travel.
+    """
+    lin = 2.0 * (x1 - x0) - v1 * dt
+    quad = v1 * dt - (x1 - x0)
+    if lin * (lin + 2.0 * quad) < 0.0:  # (quad cannot be 0 here)
+        return x0 - lin * lin / (4.0 * quad)
+    return x1
+
+
 @kernel
 def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
     """Advance the dynamic damper over a host step ending at (x1, v1); return the force.
@@ -965,14 +987,17 @@ def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
     with twice as many (up to 2^8 times). The semi-active opening follows the command with
     the exact solution of its first-order lag.
 
-    Returns NaN when the position is outside the admissible range or no substep count
-    succeeds; the Python wrapper turns that into an error that names the input.
+    Returns NaN when the position, or the stroke between the samples
+    (:func:`stroke_turn`), is outside the admissible range or no substep count succeeds;
+    the Python wrapper turns that into an error that names the input.
     """
     if not (P[P_XLO] <= x1 <= P[P_XHI]) or not math.isfinite(v1):
         return math.nan
+    x0 = S[S_X]
+    if not (P[P_XLO] <= stroke_turn(x0, x1, v1, dt) <= P[P_XHI]):
+        return math.nan  # the samples are admissible, the stroke between them is not
     for i in range(S_CORE):
         S[S_BACKUP + i] = S[i]
-    x0 = S[S_X]
     lin = 2.0 * (x1 - x0) - v1 * dt
     quad = v1 * dt - (x1 - x0)
     n = max(1, int(math.ceil(dt / max_substep - 1e-9)))

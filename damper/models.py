@@ -74,7 +74,23 @@ PASSAGES = ("rebound", "bypass", "compression", "intake")
 
 
 
-def _holes(h: CircularHoles | RectangularHoles, oil) -> tuple[float, float]:
+def _transition_pressure(oil, discharge_coefficient: float, hydraulic_diameter: float, where: str) -> float:
+    """Law (1)'s laminar-turbulent transition pressure, checked: the flow law divides by it at dp = 0."""
+    dpt = orifice_transition_pressure(
+        density=oil.density, kinematic_viscosity=oil.kinematic_viscosity,
+        discharge_coefficient=discharge_coefficient, hydraulic_diameter=hydraulic_diameter,
+        critical_reynolds=oil.critical_reynolds,
+    )
+    if not (math.isfinite(dpt) and dpt > 0.0):
+        raise ParameterError(
+            f"{where}: transition pressure rho/2 (Re_crit nu / (C_d d_h))^2 = {dpt!r} Pa must be finite and > 0 "
+            f"(oil.kinematic_viscosity = {oil.kinematic_viscosity!r} m^2/s, oil.critical_reynolds = "
+            f"{oil.critical_reynolds!r}, hydraulic diameter {hydraulic_diameter!r} m)"
+        )
+    return dpt
+
+
+def _holes(h: CircularHoles | RectangularHoles, oil, where: str) -> tuple[float, float]:
     """Conductance K and transition pressure of a hole set (law (1))."""
     if h.count == 0:
         return 0.0, 1.0
@@ -85,17 +101,15 @@ def _holes(h: CircularHoles | RectangularHoles, oil) -> tuple[float, float]:
         area = 0.25 * math.pi * h.diameter**2
         d_h = h.diameter
     conductance = h.discharge_coefficient * h.count * area * math.sqrt(2.0 / oil.density)
-    dpt = orifice_transition_pressure(
-        density=oil.density, kinematic_viscosity=oil.kinematic_viscosity,
-        discharge_coefficient=h.discharge_coefficient, hydraulic_diameter=d_h,
-        critical_reynolds=oil.critical_reynolds,
-    )
-    return conductance, dpt
+    return conductance, _transition_pressure(oil, h.discharge_coefficient, d_h, where)
 
 
-def _passage_block(holes, bleed, valve, oil) -> list[float]:
-    kh, dh = _holes(holes, oil)
-    kb, db = _holes(bleed, oil)
+def _passage_block(params: DamperParameters, assembly: str, holes: str, bleed: str, valve: str) -> list[float]:
+    """Packed passage: ``holes`` in series with ``valve`` in parallel with its ``bleed`` orifices."""
+    oil, parts = params.oil, getattr(params, assembly)
+    kh, dh = _holes(getattr(parts, holes), oil, f"parameters '{params.name}': {assembly}.{holes}")
+    kb, db = _holes(getattr(parts, bleed), oil, f"parameters '{params.name}': {assembly}.{bleed}")
+    valve = getattr(parts, valve)
     if hasattr(valve, "spring_rate"):
         dp0 = valve.spring_preload / valve.disc_area
         compliance = valve.disc_area / valve.spring_rate
@@ -258,6 +272,17 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
         T[i, :4] = rows
     # the reciprocal widths, so that a lookup does not divide (0 after the last node)
     T[:, k.T_INV_WIDTH, :-1] = 1.0 / np.diff(T[:, k.T_DP], axis=1)
+    # the kernels divide without checks (IEEE): a parameter set at the edge of double
+    # precision that passed every rule must not leave a NaN or inf here for them to find
+    for i, assembly in enumerate(("piston", "base")):
+        bad = ~np.isfinite(T[i, :k.T_INV_WIDTH]).all(axis=0)
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            raise ParameterError(
+                f"the {assembly} valve assembly's flow is not finite at a pressure drop of {T[i, k.T_DP, j]:.6g} Pa "
+                f"(flow {T[i, k.T_Q, j]!r} m^3/s, slopes {T[i, k.T_SLOPE_LEFT, j]!r}, {T[i, k.T_SLOPE_RIGHT, j]!r}): "
+                f"a parameter of its holes or valves is outside what double precision can evaluate"
+            )
     return T
 
 
@@ -276,7 +301,7 @@ def _derive_oil_constants(P: np.ndarray) -> None:
 def pack_parameters(params: DamperParameters) -> np.ndarray:
     """Flatten a parameter set into the float64 array the compiled kernels read."""
     geo = chamber_geometry(params)
-    oil, gas, pv, bv = params.oil, params.gas, params.piston, params.base
+    oil, gas = params.oil, params.gas
     P = np.zeros(k.P_SIZE)
     P[k.P_RHO] = oil.density
     P[k.P_PATM] = ATMOSPHERIC_PRESSURE
@@ -298,11 +323,8 @@ def pack_parameters(params: DamperParameters) -> np.ndarray:
     sa = params.semi_active
     if sa.max_area > 0.0:
         P[k.P_SA_K] = sa.discharge_coefficient * sa.max_area * math.sqrt(2.0 / oil.density)
-        P[k.P_SA_DPT] = orifice_transition_pressure(
-            density=oil.density, kinematic_viscosity=oil.kinematic_viscosity,
-            discharge_coefficient=sa.discharge_coefficient,
-            hydraulic_diameter=math.sqrt(4.0 * sa.max_area / math.pi), critical_reynolds=oil.critical_reynolds,
-        )
+        P[k.P_SA_DPT] = _transition_pressure(oil, sa.discharge_coefficient, math.sqrt(4.0 * sa.max_area / math.pi),
+                                             f"parameters '{params.name}': semi_active")
     else:
         P[k.P_SA_DPT] = 1.0
     P[k.P_SA_TAU] = sa.time_constant
@@ -313,10 +335,10 @@ def pack_parameters(params: DamperParameters) -> np.ndarray:
     P[k.P_XLO] = -half_travel
     P[k.P_XHI] = half_travel
     blocks = [
-        _passage_block(pv.circular_holes, pv.rebound_disc_orifices, pv.rebound_valve, oil),
-        _passage_block(pv.rectangular_holes, pv.bypass_disc_orifices, pv.bypass_valve, oil),
-        _passage_block(bv.circular_holes, bv.compression_disc_orifices, bv.compression_valve, oil),
-        _passage_block(bv.rectangular_holes, bv.check_disc_orifices, bv.check_valve, oil),
+        _passage_block(params, "piston", "circular_holes", "rebound_disc_orifices", "rebound_valve"),
+        _passage_block(params, "piston", "rectangular_holes", "bypass_disc_orifices", "bypass_valve"),
+        _passage_block(params, "base", "circular_holes", "compression_disc_orifices", "compression_valve"),
+        _passage_block(params, "base", "rectangular_holes", "check_disc_orifices", "check_valve"),
     ]
     for i, block in enumerate(blocks):
         o = k.PASSAGE0 + i * k.PASSAGE_SIZE
@@ -415,6 +437,9 @@ class _Hydraulic(Damper):
 
     _failure = ""
 
+    def _check_stroke(self, position: float, velocity: float, dt: float) -> None:
+        """Raise a clear error if the stroke between the samples leaves the travel (a failed step)."""
+
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
         try:
             force = self._step(self._buf, position, velocity, dt, command)
@@ -423,6 +448,7 @@ class _Hydraulic(Damper):
             raise
         if force != force:  # NaN: a bad input, or the model failed
             _check_step_inputs(self, position, velocity, dt, command)
+            self._check_stroke(position, velocity, dt)
             raise RuntimeError(f"{type(self).__name__}.step: {self._failure} at position {position!r} m, "
                                f"velocity {velocity!r} m/s, dt {dt!r} s")
         return force
@@ -489,7 +515,7 @@ class _Hydraulic(Damper):
         S[k.S_U] = command
         S[k.O_PR] = S[k.O_PC] = S[k.O_PE] = p
         S[k.O_VG] = P[k.P_VE] - (P[k.P_NUTOT] - S[k.S_NUR] - S[k.S_NUC])
-        S[k.O_FFRIC] = P[k.P_FC] * math.tanh(velocity / P[k.P_VS])
+        S[k.O_FFRIC] = k.friction_force(velocity, P)  # the law the steps use, to the last bit
         S[k.O_FORCE] = p * P[k.P_AR] - p * P[k.P_AP] + P[k.P_PATM] * P[k.P_AROD] + S[k.O_FFRIC]
 
     @property
@@ -591,6 +617,17 @@ class DynamicDamper(_Hydraulic):
         self._step = k.dynamic_step_buffer
 
     _failure = "no convergence even with 2^8 times the substeps"
+
+    def _check_stroke(self, position: float, velocity: float, dt: float) -> None:
+        x0 = float(self._S[k.S_X])
+        turn = k.stroke_turn(x0, position, velocity, dt)
+        lo, hi = self.position_limits
+        if not lo <= turn <= hi:
+            raise ValueError(
+                f"DynamicDamper.step: velocity = {velocity!r} m/s does not fit the move from {x0!r} to {position!r} m "
+                f"in dt = {dt!r} s (mean {(position - x0) / dt:.4g} m/s): the stroke through both samples with that "
+                f"end velocity turns at {turn:.4g} m, outside the admissible range [{lo:.4g}, {hi:.4g}] m"
+            )
 
 
 class QuasiStaticDamper(_Hydraulic):

@@ -9,7 +9,8 @@ from scipy.integrate import solve_ivp
 
 from damper import DynamicDamper, disc_valve_flow, orifice_flow, orifice_transition_pressure, plate_deflection
 from damper import _kernels as k
-from damper.models import PASSAGES
+from damper.models import PASSAGES, build_passage_tables, pack_parameters
+from damper.parameters import ParameterError
 
 STEEL = {"youngs_modulus": 2.06e11, "poisson_ratio": 0.3}
 
@@ -121,6 +122,26 @@ def test_valve_law_above_preload_and_at_lift_stop():
     assert g == pytest.approx(0.5 * q / dp, rel=1e-12)
 
 
+def test_valve_with_a_lift_that_rounds_to_zero_is_closed_not_nan():
+    """A closed curtain has zero area, whatever makes it so: no lift compliance, a stop of
+    one denormal, a spring so stiff the lift underflows. The law divides by the port area
+    only (A = curtain A_port / hypot(A_port, curtain)), so these give 0, never 0/0. Above the
+    stop the slope is 0 and below it the area's slope tends to l_b c as the curtain -> 0."""
+    v = dict(VALVE)
+    for change in ({"lift_compliance": 0.0}, {"max_lift": 5e-324}, {"lift_compliance": 1e-320}):
+        q, g = disc_valve_flow(2.0e6, *{**v, **change}.values())
+        assert math.isfinite(q) and math.isfinite(g) and q >= 0.0 and g >= 0.0, change
+        assert q <= v["cd_sqrt"] * v["seat_perimeter"] * 1e-300, change
+    # a tiny open curtain: A ~ curtain, so Q and dQ/ddp follow the curtain's law alone
+    v["lift_compliance"] = 1e-200
+    dp = 2.0e6
+    curtain = v["seat_perimeter"] * v["lift_compliance"] * (dp - v["preload_dp"])
+    q, g = disc_valve_flow(dp, *v.values())
+    assert q == pytest.approx(v["cd_sqrt"] * curtain * math.sqrt(dp), rel=1e-14)
+    slope = v["cd_sqrt"] * (v["seat_perimeter"] * v["lift_compliance"] * math.sqrt(dp) + 0.5 * curtain / math.sqrt(dp))
+    assert g == pytest.approx(slope, rel=1e-14)
+
+
 def test_valve_flow_continuous_at_cracking():
     dp0 = VALVE["preload_dp"]
     assert disc_valve_flow(dp0 * (1 + 1e-9), *VALVE.values())[0] < 1e-12
@@ -152,6 +173,16 @@ def test_passage_tables_match_direct_solution(params, soft):
             # the slope of a cubic Hermite is one order less accurate than its value (measured
             # 2.4e-5 worst in 6000 draws); Newton only needs it roughly
             assert g == pytest.approx(gf + gb, rel=1e-4, abs=1e-18), (PASSAGES[forward], dp)
+
+
+def test_a_table_that_is_not_finite_is_a_named_error(params):
+    """The last net under the packing's checks: the kernels divide without checks, so a
+    table with a NaN (here injected as the base check valve's bleed conductance) must be
+    refused when it is built, naming the assembly, never stepped through."""
+    P = pack_parameters(params)
+    P[k.PASSAGE0 + 3 * k.PASSAGE_SIZE + k.K_BLEED] = math.nan
+    with pytest.raises(ParameterError, match=r"the base valve assembly's flow is not finite at a pressure drop"):
+        build_passage_tables(P)
 
 
 def test_passage_node_satisfies_continuity(params):
@@ -246,6 +277,7 @@ def test_friction_is_the_smoothed_coulomb_law(params):
         assert k.friction_force(float(-v), P) == -f
         worst = max(worst, abs(f - fc * math.tanh(v / vs)) / fc)
     assert k.friction_force(0.0, P) == 0.0
+    assert math.copysign(1.0, k.friction_force(-0.0, P)) == -1.0  # odd to the sign of zero, as tanh
     assert worst <= 8 * 2.0 ** -53, worst
 
 

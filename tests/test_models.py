@@ -357,6 +357,22 @@ def test_position_beyond_the_chambers_is_an_error(params):
         d.step(0.5, 0.0, 1e-3)
 
 
+def test_stroke_between_admissible_samples_that_leaves_the_travel_is_an_error(params):
+    """Both samples at 0 m but 2000 m/s at the end: the step's quadratic through the samples
+    with that end velocity, x(s) = x0 + lin s + quad s^2 (lin = -2 m, quad = 2 m), turns at
+    x0 - lin^2 / (4 quad) = -0.5 m, inside no damper's travel (it used to return -199 kN from
+    a negative chamber volume). The error names the velocity and where the stroke turns, and
+    the state is left as it was."""
+    d = DynamicDamper(params)
+    assert k.stroke_turn(0.0, 0.0, 2000.0, 1e-3) == -0.5
+    assert k.stroke_turn(0.0, 0.01, 10.0, 1e-3) == 0.01  # no reversal inside the step: the end
+    before = d._S.copy()
+    with pytest.raises(ValueError, match=r"velocity = 2000\.0 m/s does not fit .* turns at -0\.5 m, outside"):
+        d.step(0.0, 2000.0, 1e-3)
+    assert np.array_equal(d._S, before)
+    assert math.isfinite(d.step(0.01, 10.0, 1e-3))  # a consistent stroke from the same state runs
+
+
 def test_unknown_fidelity_and_bad_options():
     with pytest.raises(ValueError, match="quasi-static"):
         make_damper("magic")

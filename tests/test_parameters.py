@@ -85,6 +85,21 @@ def test_all_problems_in_one_error(tmp_path):
     assert "oil.density = -1.0" in str(err.value) and "gas.polytropic_exponent = 3.0" in str(err.value)
 
 
+@pytest.mark.parametrize(("key", "value"), [("kinematic_viscosity", 1e-170), ("critical_reynolds", 1e-170)])
+def test_transition_pressure_that_rounds_to_zero_is_named(params, key, value):
+    """Positive, so every field passes its rule, but law (1)'s transition pressure
+    rho/2 (Re nu / (C_d d_h))^2 squares to 0 in double: the law would give 0/0 at dp = 0
+    (the kernels divide without checks), so building the damper names the hole set (the first
+    one packed) and the oil fields instead of tabulating NaN."""
+    from damper import DynamicDamper, QuasiStaticDamper
+
+    changed = params.replace(**{f"oil.{key}": value})
+    for model in (DynamicDamper, QuasiStaticDamper):
+        with pytest.raises(ParameterError, match=rf"'passenger_car': [\w.]+: transition pressure .* = 0\.0 Pa must be finite and > 0 .*"
+                                                 rf"oil\.{key} = 1e-170"):
+            model(changed)
+
+
 def test_not_toml_and_missing_file(tmp_path):
     bad = tmp_path / "x.toml"
     bad.write_text("this is = = not toml")
