@@ -401,13 +401,16 @@ def passage_flow(dp, T, passage, S):
     return q, max(dq, 0.0)
 
 
+SA_MIN_OPENING = 1e-3  # below it the semi-active orifice's dp_t stops growing like 1/opening
+
+
 @hot
 def semi_active_flow(dp, opening, P):
     """Semi-active bypass orifice R -> C at lagged ``opening`` in [0, 1], law (1)."""
     if opening <= 0.0:
         return 0.0, 0.0
     # a smaller opening has a smaller hydraulic diameter: dp_t grows like 1/opening
-    return orifice_flow(dp, opening * P[P_SA_K], P[P_SA_DPT] / max(opening, 1e-3))
+    return orifice_flow(dp, opening * P[P_SA_K], P[P_SA_DPT] / max(opening, SA_MIN_OPENING))
 
 
 @hot
@@ -970,6 +973,18 @@ def stroke_turn(x0, x1, v1, dt):
     return x1
 
 
+@hot
+def stroke_keeps_chambers(x, P):
+    """True if both working chambers keep a volume at position ``x`` [m].
+
+    The samples a step ends at must lie in the admissible range ``[P_XLO, P_XHI]``; the
+    stroke between them may pass a little beyond it (a host predicting mid-step samples,
+    such as MuJoCo's RK4 near a bump stop, overshoots by ~0.1 mm), which the chambers, longer
+    than the travel, take. What no step can take is a chamber without volume.
+    """
+    return P[P_VR0] - P[P_AR] * x > 0.0 and P[P_VC0] + P[P_AP] * x > 0.0
+
+
 @kernel
 def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
     """Advance the dynamic damper over a host step ending at (x1, v1); return the force.
@@ -987,14 +1002,14 @@ def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
     with twice as many (up to 2^8 times). The semi-active opening follows the command with
     the exact solution of its first-order lag.
 
-    Returns NaN when the position, or the stroke between the samples
-    (:func:`stroke_turn`), is outside the admissible range or no substep count succeeds;
-    the Python wrapper turns that into an error that names the input.
+    Returns NaN when the position is outside the admissible range, the stroke between the
+    samples would empty a chamber (:func:`stroke_turn`, :func:`stroke_keeps_chambers`) or no
+    substep count succeeds; the Python wrapper turns that into an error that names the input.
     """
     if not (P[P_XLO] <= x1 <= P[P_XHI]) or not math.isfinite(v1):
         return math.nan
     x0 = S[S_X]
-    if not (P[P_XLO] <= stroke_turn(x0, x1, v1, dt) <= P[P_XHI]):
+    if not stroke_keeps_chambers(stroke_turn(x0, x1, v1, dt), P):
         return math.nan  # the samples are admissible, the stroke between them is not
     for i in range(S_CORE):
         S[S_BACKUP + i] = S[i]

@@ -60,7 +60,8 @@ def orifice_transition_pressure(
         Re_crit [-]; about 10-15 for short sharp-edged orifices (12 is a common default of
         hydraulic libraries).
     """
-    return 0.5 * density * (critical_reynolds * kinematic_viscosity / (discharge_coefficient * hydraulic_diameter)) ** 2
+    ratio = critical_reynolds * kinematic_viscosity / (discharge_coefficient * hydraulic_diameter)
+    return 0.5 * density * ratio * ratio  # (a product overflows to inf, where ** 2 would raise)
 
 
 def plate_deflection(

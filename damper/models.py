@@ -74,16 +74,22 @@ PASSAGES = ("rebound", "bypass", "compression", "intake")
 
 
 
-def _transition_pressure(oil, discharge_coefficient: float, hydraulic_diameter: float, where: str) -> float:
-    """Law (1)'s laminar-turbulent transition pressure, checked: the flow law divides by it at dp = 0."""
+def _transition_pressure(oil, discharge_coefficient: float, hydraulic_diameter: float, where: str,
+                         largest_factor: float = 1.0) -> float:
+    """Law (1)'s laminar-turbulent transition pressure, checked: the flow law divides by
+    ``sqrt(dp_t)`` at dp = 0 and squares it (times up to ``largest_factor``, the semi-active
+    orifice's 1 / smallest opening), so its square must be a finite positive number."""
     dpt = orifice_transition_pressure(
         density=oil.density, kinematic_viscosity=oil.kinematic_viscosity,
         discharge_coefficient=discharge_coefficient, hydraulic_diameter=hydraulic_diameter,
         critical_reynolds=oil.critical_reynolds,
     )
-    if not (math.isfinite(dpt) and dpt > 0.0):
+    scaled = dpt * largest_factor
+    square = scaled * scaled
+    if not (dpt > 0.0 and 0.0 < square < math.inf):
         raise ParameterError(
-            f"{where}: transition pressure rho/2 (Re_crit nu / (C_d d_h))^2 = {dpt!r} Pa must be finite and > 0 "
+            f"{where}: transition pressure rho/2 (Re_crit nu / (C_d d_h))^2 = {dpt!r} Pa must be > 0 with a finite, "
+            f"non-zero square in double precision "
             f"(oil.kinematic_viscosity = {oil.kinematic_viscosity!r} m^2/s, oil.critical_reynolds = "
             f"{oil.critical_reynolds!r}, hydraulic diameter {hydraulic_diameter!r} m)"
         )
@@ -324,7 +330,7 @@ def pack_parameters(params: DamperParameters) -> np.ndarray:
     if sa.max_area > 0.0:
         P[k.P_SA_K] = sa.discharge_coefficient * sa.max_area * math.sqrt(2.0 / oil.density)
         P[k.P_SA_DPT] = _transition_pressure(oil, sa.discharge_coefficient, math.sqrt(4.0 * sa.max_area / math.pi),
-                                             f"parameters '{params.name}': semi_active")
+                                             f"parameters '{params.name}': semi_active", 1.0 / k.SA_MIN_OPENING)
     else:
         P[k.P_SA_DPT] = 1.0
     P[k.P_SA_TAU] = sa.time_constant
@@ -621,13 +627,16 @@ class DynamicDamper(_Hydraulic):
     def _check_stroke(self, position: float, velocity: float, dt: float) -> None:
         x0 = float(self._S[k.S_X])
         turn = k.stroke_turn(x0, position, velocity, dt)
-        lo, hi = self.position_limits
-        if not lo <= turn <= hi:
-            raise ValueError(
-                f"DynamicDamper.step: velocity = {velocity!r} m/s does not fit the move from {x0!r} to {position!r} m "
-                f"in dt = {dt!r} s (mean {(position - x0) / dt:.4g} m/s): the stroke through both samples with that "
-                f"end velocity turns at {turn:.4g} m, outside the admissible range [{lo:.4g}, {hi:.4g}] m"
-            )
+        if not k.stroke_keeps_chambers(turn, self._P):
+            raise ValueError(f"DynamicDamper.step: {stroke_message(x0, position, velocity, dt, turn, self._P)}")
+
+
+def stroke_message(x0: float, x1: float, velocity: float, dt: float, turn: float, P: np.ndarray) -> str:
+    """Why a step's stroke was refused: it turns where a chamber has no volume."""
+    empty_at = (P[k.P_VR0] / P[k.P_AR], "rebound") if turn > 0.0 else (-P[k.P_VC0] / P[k.P_AP], "compression")
+    return (f"velocity = {velocity!r} m/s does not fit the move from {x0!r} to {x1!r} m in dt = {dt!r} s "
+            f"(mean {(x1 - x0) / dt:.6g} m/s): the stroke through both samples with that end velocity turns at "
+            f"{turn:.6g} m, beyond {empty_at[0]:.6g} m, where the {empty_at[1]} chamber has no volume left")
 
 
 class QuasiStaticDamper(_Hydraulic):

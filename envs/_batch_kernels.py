@@ -27,10 +27,11 @@ from numba import njit, types  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
 
 import damper._kernels as _damper_kernels  # noqa: E402
-from damper._kernels import P_MAX_SUBSTEP, P_TABLE_N, dynamic_step, quasi_static_step  # noqa: E402
+from damper._kernels import (P_MAX_SUBSTEP, P_TABLE_N, S_X, dynamic_step, quasi_static_step,  # noqa: E402
+                             stroke_keeps_chambers, stroke_turn)
 
 KIND_DYNAMIC, KIND_QUASI_STATIC, KIND_LINEAR = 0, 1, 2
-ERR_NONE, ERR_TYRE, ERR_DAMPER = 0, 1, 2
+ERR_NONE, ERR_TYRE, ERR_DAMPER, ERR_STROKE = 0, 1, 2, 3
 # per-car scratch of the step in progress, the order of envs.simulator.RECORD
 WIDTH = 10
 
@@ -189,6 +190,11 @@ def _define_run_steps(dependencies: int):
                         alive[c] = False
                         error[c] = ERR_DAMPER
                         error_x[c] = x_mid
+                        if kind == KIND_DYNAMIC:  # the state still holds the step's start
+                            turn = stroke_turn(states[c][S_X], x_mid, v_mid, h)
+                            if not stroke_keeps_chambers(turn, params[set_of[c]]):
+                                error[c] = ERR_STROKE
+                                error_x[c] = turn
                         continue
                 u_row = fields[k, FIELD_CTRL]
                 _store(u_row, ad[j], -f)

@@ -546,6 +546,10 @@ class BatchDrive:
             if code == kern.ERR_TYRE:
                 message = (f"car {c}: the tyre is compressed by {value:.3g} m, beyond its radius "
                            f"{self.batch.radius[c]:g} m: the wheel went through the road {where}")
+            elif code == kern.ERR_STROKE:
+                message = (f"car {c}: the damper's stroke within the step turns at {value:.6g} m, where a chamber has "
+                           f"no volume left, {where} (the suspension bottomed out through its bump stop beyond the "
+                           "damper's travel)")
             else:
                 damper = self.batch.cars[c].damper
                 lo, hi = damper.position_limits if isinstance(damper, _Hydraulic) else (-math.inf, math.inf)

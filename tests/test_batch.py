@@ -1,10 +1,13 @@
 """The batch engine: N cars together follow the N single-car trajectories bit for bit."""
 
+import re
+
 import numpy as np
 import pytest
 
 from damper import DynamicDamper, LinearDamper, QuasiStaticDamper, preset
 from envs import QuarterCar, RoadEvent, event_road, iso8608_road, vehicle_preset
+from envs import _batch_kernels as kern
 from envs.batch import BatchDrive, CarBatch
 
 SIGNALS = ("body_position", "body_velocity", "body_acceleration", "wheel_position", "wheel_velocity",
@@ -89,6 +92,19 @@ def test_a_car_that_leaves_its_model_is_named_or_marked():
     drive.hold(1.0, 1000)
     assert list(drive.errors) == [1] and drive.steps[0] == 1000 and drive.steps[1] < 1000
     assert drive.result(0).time.size == 1000
+
+
+def test_a_stroke_that_empties_a_chamber_is_named():
+    """The batch loop records a dynamic damper refused for its stroke between the samples
+    (``stroke_keeps_chambers``) with its own code and the turning point; the message says
+    so, not "no converged step". The stroke predicate itself is tested in test_models."""
+    cars = [QuarterCar(damper=DynamicDamper()) for _ in range(2)]
+    drive = BatchDrive(CarBatch(cars), event_road([], 60.0), 20.0, 1.0, on_error="mark")
+    drive.hold(0.0, 10)
+    drive.error_code[1], drive.error_x[1] = kern.ERR_STROKE, -0.5
+    drive._collect_errors()
+    assert re.search(r"car 1: the damper's stroke within the step turns at -0\.5 m, where a chamber has no "
+                     r"volume left, at t = 0\.01 s", drive.errors[1]), drive.errors[1]
 
 
 @pytest.mark.parametrize(("call", "match"), [

@@ -296,6 +296,17 @@ def test_reset_restores_the_fresh_state(params, cls):
     np.testing.assert_array_equal(a._buf[:k.S_CORE], fresh[:k.S_CORE])  # every state entry
 
 
+@pytest.mark.parametrize("cls", [DynamicDamper, QuasiStaticDamper])
+def test_reset_in_motion_reads_the_friction_law_the_steps_use(params, cls):
+    """``reset(x, v)`` reads out the force with the friction the steps compute, to the last
+    bit: at 3 mm/s libm's F_c tanh(v / v_s) differs from the kernels' exp form by an ulp, and a
+    readout taken from it would not be what a step at that velocity gives."""
+    d = cls(params)
+    d.reset(0.0, 0.003)
+    assert d.readout["friction"] == k.friction_force(0.003, d._P)
+    assert d.readout["friction"] != params.friction.coulomb_force * math.tanh(0.003 / params.friction.velocity_scale)
+
+
 def test_semi_active_command_zero_is_passive_and_opening_softens(params):
     passive = DynamicDamper(params.replace(**{"semi_active.max_area": 0.0}))
     adjustable = DynamicDamper(params)
@@ -357,20 +368,35 @@ def test_position_beyond_the_chambers_is_an_error(params):
         d.step(0.5, 0.0, 1e-3)
 
 
-def test_stroke_between_admissible_samples_that_leaves_the_travel_is_an_error(params):
+def test_stroke_between_admissible_samples_that_empties_a_chamber_is_an_error(params):
     """Both samples at 0 m but 2000 m/s at the end: the step's quadratic through the samples
     with that end velocity, x(s) = x0 + lin s + quad s^2 (lin = -2 m, quad = 2 m), turns at
-    x0 - lin^2 / (4 quad) = -0.5 m, inside no damper's travel (it used to return -199 kN from
-    a negative chamber volume). The error names the velocity and where the stroke turns, and
-    the state is left as it was."""
+    x0 - lin^2 / (4 quad) = -0.5 m, where the compression chamber (0.12 m long) has no volume
+    (it used to return -199 kN from a negative volume). The error names the velocity, where
+    the stroke turns and which chamber empties, and the state is left as it was. A stroke that
+    turns just past the admissible range, as a host predicting mid-step samples (MuJoCo's RK4
+    near a bump stop) gives ~0.1 mm beyond it, is taken: the chambers are longer than the
+    travel."""
     d = DynamicDamper(params)
     assert k.stroke_turn(0.0, 0.0, 2000.0, 1e-3) == -0.5
     assert k.stroke_turn(0.0, 0.01, 10.0, 1e-3) == 0.01  # no reversal inside the step: the end
     before = d._S.copy()
-    with pytest.raises(ValueError, match=r"velocity = 2000\.0 m/s does not fit .* turns at -0\.5 m, outside"):
+    with pytest.raises(ValueError, match=r"velocity = 2000\.0 m/s does not fit .* turns at -0\.5 m, beyond "
+                                         r"-0\.12 m, where the compression chamber has no volume left"):
         d.step(0.0, 2000.0, 1e-3)
     assert np.array_equal(d._S, before)
-    assert math.isfinite(d.step(0.01, 10.0, 1e-3))  # a consistent stroke from the same state runs
+    with pytest.raises(ValueError, match=r"turns at 0\.5 m, beyond 0\.1 m, where the rebound chamber"):
+        d.step(0.0, -2000.0, 1e-3)
+    # from the bottom of the travel, 0.1 mm up in a step but arriving at 1.5 m/s: the stroke
+    # first dips lin^2 / (4 quad) = (1.3 mm)^2 / 5.6 mm = 0.30 mm below the admissible range,
+    # and is taken
+    lo, hi = d.position_limits
+    d.reset(lo)
+    x1, v1 = lo + 1e-4, 1.5
+    turn = k.stroke_turn(lo, x1, v1, 1e-3)
+    assert turn == pytest.approx(lo - 1.69e-6 / 5.6e-3, rel=1e-9)
+    assert math.isfinite(d.step(x1, v1, 1e-3))
+    assert math.isfinite(d.step(0.01, 10.0, 1e-3))  # a consistent stroke runs
 
 
 def test_unknown_fidelity_and_bad_options():

@@ -85,18 +85,22 @@ def test_all_problems_in_one_error(tmp_path):
     assert "oil.density = -1.0" in str(err.value) and "gas.polytropic_exponent = 3.0" in str(err.value)
 
 
-@pytest.mark.parametrize(("key", "value"), [("kinematic_viscosity", 1e-170), ("critical_reynolds", 1e-170)])
-def test_transition_pressure_that_rounds_to_zero_is_named(params, key, value):
+@pytest.mark.parametrize(("key", "value", "dpt"), [("kinematic_viscosity", 1e-170, r"0\.0"),
+                                                   ("critical_reynolds", 1e-170, r"0\.0"),
+                                                   ("kinematic_viscosity", 1e-100, r"\d\.\d+e-1\d\d"),
+                                                   ("kinematic_viscosity", 1e100, r"\d\.\d+e\+2\d\d")])
+def test_transition_pressure_out_of_double_range_is_named(params, key, value, dpt):
     """Positive, so every field passes its rule, but law (1)'s transition pressure
-    rho/2 (Re nu / (C_d d_h))^2 squares to 0 in double: the law would give 0/0 at dp = 0
-    (the kernels divide without checks), so building the damper names the hole set (the first
-    one packed) and the oil fields instead of tabulating NaN."""
+    rho/2 (Re nu / (C_d d_h))^2, or the square of it the law takes, rounds to 0 or overflows
+    in double: the law would give 0/0 or inf/inf (the kernels divide without checks), so
+    building the damper names the hole set (the first one packed) and the oil fields instead
+    of tabulating NaN."""
     from damper import DynamicDamper, QuasiStaticDamper
 
     changed = params.replace(**{f"oil.{key}": value})
     for model in (DynamicDamper, QuasiStaticDamper):
-        with pytest.raises(ParameterError, match=rf"'passenger_car': [\w.]+: transition pressure .* = 0\.0 Pa must be finite and > 0 .*"
-                                                 rf"oil\.{key} = 1e-170"):
+        with pytest.raises(ParameterError, match=rf"'passenger_car': [\w.]+: transition pressure .* = {dpt} Pa must "
+                                                 rf"be > 0 with a finite, non-zero square .*oil\.{key} = {re.escape(repr(value))}"):
             model(changed)
 
 
