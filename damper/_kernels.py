@@ -169,7 +169,7 @@ def orifice_flow(dp, conductance, dp_transition):
         K = C_d A sqrt(2/rho) of all holes of the set together [m^3/s/Pa^0.5].
     dp_transition : float
         dp_t [Pa], > 0 (not checked here: 0 gives NaN at dp = 0; the parameter packing
-        rejects a set whose dp_t is not a finite positive number).
+        rejects a set whose dp_t, or its square, is not a finite positive number).
 
     Returns
     -------

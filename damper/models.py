@@ -444,7 +444,8 @@ class _Hydraulic(Damper):
     _failure = ""
 
     def _check_stroke(self, position: float, velocity: float, dt: float) -> None:
-        """Raise a clear error if the stroke between the samples leaves the travel (a failed step)."""
+        """After a failed step: raise a clear error if the stroke between the samples would
+        empty a chamber (only the dynamic model follows that stroke)."""
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
         try:
@@ -625,18 +626,19 @@ class DynamicDamper(_Hydraulic):
     _failure = "no convergence even with 2^8 times the substeps"
 
     def _check_stroke(self, position: float, velocity: float, dt: float) -> None:
-        x0 = float(self._S[k.S_X])
+        P, x0 = self._P, float(self._S[k.S_X])
         turn = k.stroke_turn(x0, position, velocity, dt)
-        if not k.stroke_keeps_chambers(turn, self._P):
-            raise ValueError(f"DynamicDamper.step: {stroke_message(x0, position, velocity, dt, turn, self._P)}")
-
-
-def stroke_message(x0: float, x1: float, velocity: float, dt: float, turn: float, P: np.ndarray) -> str:
-    """Why a step's stroke was refused: it turns where a chamber has no volume."""
-    empty_at = (P[k.P_VR0] / P[k.P_AR], "rebound") if turn > 0.0 else (-P[k.P_VC0] / P[k.P_AP], "compression")
-    return (f"velocity = {velocity!r} m/s does not fit the move from {x0!r} to {x1!r} m in dt = {dt!r} s "
-            f"(mean {(x1 - x0) / dt:.6g} m/s): the stroke through both samples with that end velocity turns at "
-            f"{turn:.6g} m, beyond {empty_at[0]:.6g} m, where the {empty_at[1]} chamber has no volume left")
+        if k.stroke_keeps_chambers(turn, P):
+            return
+        if turn > 0.0:
+            empty_at, chamber = P[k.P_VR0] / P[k.P_AR], "rebound"
+        else:
+            empty_at, chamber = -P[k.P_VC0] / P[k.P_AP], "compression"
+        raise ValueError(
+            f"DynamicDamper.step: velocity = {velocity!r} m/s does not fit the move from {x0!r} to {position!r} m in "
+            f"dt = {dt!r} s (mean {(position - x0) / dt:.6g} m/s): the stroke through both samples with that end "
+            f"velocity turns at {turn:.6g} m, beyond {empty_at:.6g} m, where the {chamber} chamber has no volume left"
+        )
 
 
 class QuasiStaticDamper(_Hydraulic):
