@@ -35,10 +35,10 @@ def linear_law_loop(car: QuarterCar, heights: list[float], rebound: float = 1500
     car.reset()
     m, d = car.model, car.data
     qpos, qvel, qacc, ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
-    mocap_row = d.mocap_pos[car._mocap]
+    mocap_row, tyre_spring = d.mocap_pos[car._mocap], m.tendon_lengthspring[car._tyre]
     jb, jw, ib, iw, ad = car._jb, car._jw, car._vb, car._vw, car._a_damper
     k_t = car.vehicle.tyre.rate
-    gap = car.vehicle.tyre.radius - car.layout.hub_height
+    gap = car._tyre_gap
     static = -car.damper.force
     states, forces = [], []
     for z_road in heights:
@@ -48,6 +48,7 @@ def linear_law_loop(car: QuarterCar, heights: list[float], rebound: float = 1500
         ctrl[ad] = static - force
         compression_t = gap + z_road - zw
         tyre = k_t * compression_t if compression_t > 0.0 else 0.0
+        tyre_spring[0] = gap + z_road
         mocap_row[2] = z_road
         mujoco.mj_step(m, d)
         states.append((zb, zw, vb, vw))

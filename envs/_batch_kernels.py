@@ -57,10 +57,12 @@ def linear_step(p, s, velocity, dt, command):
 
 
 
-# what a shard's compiled loop reads of each of its MuJoCo datas: the addresses of these
-# arrays (float64), one row per model (FIELD_* columns)
-FIELD_QPOS, FIELD_QVEL, FIELD_QACC, FIELD_CTRL, FIELD_MOCAP = range(5)
-DATA_FIELDS = ("qpos", "qvel", "qacc", "ctrl", "mocap_pos")
+# what a shard's compiled loop reads and writes of each of its MuJoCo models and datas: the
+# addresses of these arrays (float64), one row per model (FIELD_* columns): the data's, then
+# the model's (the road is the tyre spring's input, its lower spring length)
+FIELD_QPOS, FIELD_QVEL, FIELD_QACC, FIELD_CTRL, FIELD_TYRE_SPRING = range(5)
+DATA_FIELDS = ("qpos", "qvel", "qacc", "ctrl")
+MODEL_FIELDS = ("tendon_lengthspring",)
 
 
 def _mj_step_address() -> int:
@@ -134,14 +136,15 @@ def _define_run_steps(dependencies: int):
 
     @njit(cache=True, nogil=True, _nrt=False)
     def run_steps(steps, chunk, h, mj_step, model_ptr, data_ptr, fields, per_model, jb, jw, ib, iw, ad,
-                  at, mo, kind, states, params, tables, set_of, lin_p, lin_s, command, zr, zm, vr, column, count, k_t,
+                  at, ts, kind, states, params, tables, set_of, lin_p, lin_s, command, zr, zm, vr, column, count, k_t,
                   c_t, radius, gap, force, a_rel, a_wheel, alive, error, error_x, scratch, log, log_u, record):
         """Up to ``steps`` physics steps of a shard's live cars; returns the steps taken.
 
         Returns early (fewer steps) when a live car has used up its chunk of road input, for the
         caller to refill it. ``mj_step`` is the address of MuJoCo's C function, ``model_ptr`` and
         ``data_ptr`` those of the shard's models and datas, ``fields[k]`` those of model ``k``'s
-        data arrays (``DATA_FIELDS``), read and written element by element.
+        data and model arrays (``DATA_FIELDS``, ``MODEL_FIELDS``), read and written element by
+        element; ``ts[j]`` is car ``j``'s tyre tendon in its model.
 
         Hydraulic dampers: each car's state row ``states[c]`` with the parameters and passage
         tables of its parameter set ``set_of[c]`` (shared by the cars that have the same damper,
@@ -214,7 +217,9 @@ def _define_run_steps(dependencies: int):
                 else:
                     _store(u_row, at[j], 0.0)
                     tyre = 0.0
-                _store(fields[k, FIELD_MOCAP], 3 * mo[j] + 2, zm[col, c])
+                # the tyre's spring length, where it touches the road: MuJoCo's tyre force is
+                # then k_t (gap + z_m - z_w) while positive (the single car's arithmetic)
+                _store(fields[k, FIELD_TYRE_SPRING], 2 * ts[j], gap[c] + zm[col, c])
                 force[c] = f
                 row = scratch[c]
                 row[0] = zb

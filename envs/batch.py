@@ -21,6 +21,7 @@ bit for bit, whatever the batch size, the packing or the thread count
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from collections.abc import Sequence
@@ -104,7 +105,7 @@ class CarBatch:
         self.k_t = np.array([c.vehicle.tyre.rate for c in cars])
         self.c_t = np.array([c.vehicle.tyre.damping for c in cars])
         self.radius = np.array([c.vehicle.tyre.radius for c in cars])
-        self.gap = np.array([c.vehicle.tyre.radius - c.layout.hub_height for c in cars])
+        self.gap = np.array([c._tyre_gap for c in cars])
         self.static_forces = np.array([c._static_damper_force for c in cars])
 
     def __reduce__(self):
@@ -152,15 +153,17 @@ class _Shard:
         self.ib, self.iw = ids(joint, "body_z", "jnt_dofadr"), ids(joint, "wheel_z", "jnt_dofadr")
         self.ad = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
         self.at = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
-        self.mo = ids(mujoco.mjtObj.mjOBJ_BODY, "road", "body_mocapid")
+        self.ts = ids(mujoco.mjtObj.mjOBJ_TENDON, "tyre")
         # what the compiled loop reads: the addresses of the models, the datas and, per model,
         # of its data arrays (the MjData objects stay alive with the shard, their arrays in place)
         self.model_ptr = np.array([mm._address for mm in self.models], dtype=np.int64)
         self.data_ptr = np.array([d._address for d in self.datas], dtype=np.int64)
-        self.fields = np.array([[getattr(d, f).ctypes.data for f in kern.DATA_FIELDS] for d in self.datas],
-                               dtype=np.int64)
+        self.fields = np.array([[getattr(d, f).ctypes.data for f in kern.DATA_FIELDS] +
+                                [getattr(mm, f).ctypes.data for f in kern.MODEL_FIELDS]
+                                for mm, d in zip(self.models, self.datas)], dtype=np.int64)
         self.qpos, self.qvel = [d.qpos for d in self.datas], [d.qvel for d in self.datas]
-        self.ctrl, self.mocap = [d.ctrl for d in self.datas], [d.mocap_pos for d in self.datas]
+        self.ctrl = [d.ctrl for d in self.datas]
+        self.tyre_spring = [mm.tendon_lengthspring for mm in self.models]
 
     def reset(self) -> None:
         for m, d in zip(self.models, self.datas):
@@ -195,7 +198,8 @@ def _kind(damper) -> int:
 
 def _models(cars: list[QuarterCar], per: int) -> list[mujoco.MjModel]:
     """Multi-car models, ``per`` cars each; the last one padded with copies of the last car.
-    Groups with the same vehicles and damper gas forces share one compiled model."""
+    Groups with the same vehicles and damper gas forces are compiled once; each group has its
+    own copy, since the road is written into it (the tyre springs' lengths)."""
     groups = []
     for start in range(0, len(cars), per):
         group = cars[start:start + per]
@@ -220,16 +224,20 @@ def _models(cars: list[QuarterCar], per: int) -> list[mujoco.MjModel]:
             # the single-car model, bit for bit)
             parent.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
             cache[key] = parent.compile()
-        models.append(cache[key])
+            models.append(cache[key])
+        else:
+            models.append(copy.copy(cache[key]))
     return models
 
 
 def _physics_only(spec: mujoco.MjSpec) -> mujoco.MjSpec:
-    """The car without what only the viewer needs (geoms, camera, light): a batch is never
-    drawn, and MuJoCo places every geom of every car each step (~5 % of its step). The
-    masses are explicit inertials, so the dynamics are the same."""
+    """The car without what only the viewer needs (geoms, camera, light, the road body): a
+    batch is never drawn, and MuJoCo places every body and geom of every car each step (the
+    road bodies cost ~15 % of its step, the geoms ~5 %). The masses are explicit inertials and
+    no force acts through the road body, so the dynamics are the same."""
     for element in [*spec.geoms, *spec.cameras, *spec.lights]:
         spec.delete(element)
+    spec.delete(spec.body("road"))
     return spec
 
 
@@ -382,7 +390,7 @@ class BatchDrive:
         shard.qvel[k][shard.iw[j]] = 0.0
         shard.ctrl[k][shard.ad[j]] = -self.force[c]
         shard.ctrl[k][shard.at[j]] = 0.0
-        shard.mocap[k][shard.mo[j]] = 0.0
+        shard.tyre_spring[k][shard.ts[j], 0] = batch.gap[c]  # the flat road
         self.a_rel[c] = 0.0
         self.a_wheel[c] = 0.0
         self.steps[c] = 0
@@ -504,7 +512,7 @@ class BatchDrive:
 
         b = self.batch
         args = (kern.MJ_STEP, shard.model_ptr[k0:k1], shard.data_ptr[k0:k1], shard.fields[k0:k1], per, shard.jb,
-                shard.jw, shard.ib, shard.iw, shard.ad, shard.at, shard.mo, self._kind,
+                shard.jw, shard.ib, shard.iw, shard.ad, shard.at, shard.ts, self._kind,
                 rows(self._states), self._params, self._tables, self._set_of[a:z], rows(self._lin_p),
                 rows(self._lin_s), self._command[a:z], self._zr[:, a:z], self._zm[:, a:z], self._vr[:, a:z], column,
                 count, b.k_t[a:z], b.c_t[a:z], b.radius[a:z], b.gap[a:z], self.force[a:z], self.a_rel[a:z],

@@ -12,7 +12,9 @@ Coupling scheme (one physics step of length h, state at t_n)
    its rod force ``F`` (tension positive).
 3. Set the ``damper`` actuator to ``-F`` (the one place the damper force enters; a tendon
    actuator's positive force pushes the suspension's ends apart), the ``tyre_damping``
-   actuator to the tyre damping force while in contact, the road (mocap) to ``z_r(t_n)``.
+   actuator to the tyre damping force while in contact, and the road to ``z_r(t_n)``: the tyre
+   tendon's lower spring length (where the tyre touches the road) and the road body, which is
+   only drawn.
 4. ``mujoco.mj_step``: MuJoCo evaluates its springs and gravity at ``t_n`` and integrates
    (semi-implicit Euler by default).
 
@@ -164,7 +166,11 @@ class QuarterCar:
         self._a_damper = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
         self._a_tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
         self._mocap = m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "road")]
+        self._tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "tyre")
         self.layout = static_layout(self.vehicle, self._static_damper_force)
+        # wheel position [m] at which the tyre touches a road at height 0 (tyre compression
+        # = gap + z_r - z_w); the road's height moves the tyre spring's length by as much
+        self._tyre_gap = self.vehicle.tyre.radius - self.layout.hub_height
         self.reset()
 
     @property
@@ -180,6 +186,7 @@ class QuarterCar:
     def reset(self, command: float = 0.0) -> None:
         """Static equilibrium on a flat road at rest, the semi-active valve settled at ``command``."""
         mujoco.mj_resetData(self.model, self.data)
+        self.model.tendon_lengthspring[self._tyre, 0] = self._tyre_gap  # the flat road
         self.damper.reset(0.0, 0.0, command)
         self.data.ctrl[self._a_damper] = -self.damper.force
         mujoco.mj_forward(self.model, self.data)
@@ -339,11 +346,12 @@ class Drive:
         # the tyre damping force is held over the step like the damper's: it pairs the road's
         # mean rate over the step with the wheel velocity predicted at mid-step
         vr = (road.height_at(x0 + speed * (t + h)) - level - zr) / h
-        z_mocap = road.height_at(x0 + speed * (t + 0.5 * h)) - level if rk4 else zr
+        # the road height MuJoCo's step sees (the tyre spring's input)
+        z_step = road.height_at(x0 + speed * (t + 0.5 * h)) - level if rk4 else zr
         self.car, self.road, self.speed, self.start = car, road, speed, x0
         self.n_steps = n
         self._time, self._zr, self._vr = t, zr, vr
-        self._inputs = (zr.tolist(), z_mocap.tolist(), vr.tolist())
+        self._inputs = (zr.tolist(), z_step.tolist(), vr.tolist())
         car.reset(float(command))
         self._record_p = record_pressures and isinstance(car.damper, _Hydraulic)
         self._log, self._log_p, self._commands = array("d"), array("d"), array("d")
@@ -365,10 +373,10 @@ class Drive:
             kernel, buf = damper._step, damper._buf
         else:
             kernel, buf = None, None
-        free_gap = car.vehicle.tyre.radius - car.layout.hub_height  # tyre compression = gap + z_r - z_w
         return (m, d, h, 0.5 * h, d.qpos, d.qvel, d.qacc, d.ctrl, int(car._jb), int(car._jw), int(car._vb),
-                int(car._vw), car._a_damper, car._a_tyre, d.mocap_pos[car._mocap], car.vehicle.tyre.rate,
-                car.vehicle.tyre.damping, car.vehicle.tyre.radius, free_gap, mujoco.mj_step, kernel, buf,
+                int(car._vw), car._a_damper, car._a_tyre, d.mocap_pos[car._mocap], m.tendon_lengthspring[car._tyre],
+                car.vehicle.tyre.rate, car.vehicle.tyre.damping, car.vehicle.tyre.radius, car._tyre_gap,
+                mujoco.mj_step, kernel, buf,
                 damper.step, self._record_p, damper._S if self._record_p else None, O_PR)
 
     @property
@@ -421,8 +429,8 @@ class Drive:
             zr_i, zm_i, vr_i = zr_all, zm_all, vr_all  # one go (run()): no copies
         else:
             zr_i, zm_i, vr_i = zr_all[i0:i1], zm_all[i0:i1], vr_all[i0:i1]
-        (m, d, h, half, qpos, qvel, qacc, ctrl, jb, jw, ib, iw, ad, at, mocap_row, k_t, c_t, radius, free_gap,
-         mj_step, kernel, buf, step_damper, record_p, S, p0) = self._loop_constants
+        (m, d, h, half, qpos, qvel, qacc, ctrl, jb, jw, ib, iw, ad, at, mocap_row, tyre_spring, k_t, c_t, radius,
+         free_gap, mj_step, kernel, buf, step_damper, record_p, S, p0) = self._loop_constants
         extend, extend_p = self._log.extend, self._log_p.extend
         force, a_rel, a_wheel = self._force, self._a_rel, self._a_wheel
         i = i0
@@ -460,6 +468,7 @@ class Drive:
                 else:
                     ctrl[at] = 0.0
                     tyre = 0.0
+                tyre_spring[0] = free_gap + z_set  # MuJoCo's tyre force: k_t (free_gap + z_set - z_w)
                 mocap_row[2] = z_set
                 mj_step(m, d)
                 acc = qacc.tolist()

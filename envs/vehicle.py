@@ -231,7 +231,9 @@ def build_spec(vehicle: VehicleParameters, damper_static_force: float = 0.0) -> 
     s, stops = vehicle.suspension, vehicle.bump_stops
     free = layout.suspension_free_length - SUSPENSION_LENGTH
     spring("suspension", s.spring_rate, (free, free))
-    spring("tyre", vehicle.tyre.rate, (vehicle.tyre.radius, _FAR))
+    # the tyre's tendon is the wheel joint: it touches a flat road at rest below the free
+    # radius less the hub's height (the simulator adds the road's height each step)
+    spring("tyre", vehicle.tyre.rate, (vehicle.tyre.radius - layout.hub_height, _FAR))
     # one dead band per stage: compression below it, rebound above it (the stops are alike)
     spring("bump_stop", stops.rate, (-s.compression_travel, s.rebound_travel))
     spring("bump_stop_progressive", stops.progressive_rate,

@@ -125,7 +125,7 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
     m_s, m_u = v.masses.sprung, v.masses.unsprung
     k_s, k_t, c_t, radius = v.suspension.spring_rate, v.tyre.rate, v.tyre.damping, v.tyre.radius
     free = car.layout.suspension_free_length
-    gap = radius - car.layout.hub_height
+    gap = car._tyre_gap
     stops = v.bump_stops
     c_travel, r_travel = v.suspension.compression_travel, v.suspension.rebound_travel
     x0, level = float(road.distance[0]), float(road.height_at(road.distance[0]))

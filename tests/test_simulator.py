@@ -262,7 +262,7 @@ def test_model_file_rests_at_equilibrium_undamped():
 
 def test_suspension_tendons_measure_the_extension_from_the_design_position():
     """Fixed tendons on the suspension: length = body_z - wheel_z (its extension from the
-    design position); the tyre's spatial tendon spans road to hub. Exact for vertical slides."""
+    design position); the tyre's is the wheel joint itself. Exact for vertical slides."""
     car = QuarterCar(damper=LinearDamper(1000.0))
     m, d = car.model, car.data
     rng = np.random.default_rng(3)
@@ -273,8 +273,32 @@ def test_suspension_tendons_measure_the_extension_from_the_design_position():
         for name in ("suspension", "bump_stop", "bump_stop_progressive"):
             tendon = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, name)
             assert d.ten_length[tendon] == pytest.approx(zb - zw, abs=1e-15)
-        tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "tyre")
-        assert d.ten_length[tyre] == pytest.approx(car.layout.hub_height + zw, abs=1e-12)
+        assert d.ten_length[car._tyre] == zw
+
+
+def test_tyre_spring_is_the_point_follower_law_over_the_road():
+    """The road enters as the tyre spring's lower length (gap + z_r, set each step): MuJoCo's
+    spring force on the wheel must then be the point-follower tyre, k_t max(0, r0 - (hub +
+    z_w - z_r)), plus the suspension's springs, which pull on the wheel with the opposite sign
+    of the body (its Jacobian is -1). Checked over wheel positions in and out of contact, to
+    rounding of the ~3.4 kN static load (1e-9 N)."""
+    car = QuarterCar(damper=LinearDamper(1000.0))
+    m, d, v = car.model, car.data, car.vehicle
+    rng = np.random.default_rng(5)
+    lift = 0
+    for _ in range(40):
+        zr = rng.uniform(-0.05, 0.05)
+        d.qpos[:] = rng.uniform(-0.05, 0.05, m.nq)
+        m.tendon_lengthspring[car._tyre, 0] = car._tyre_gap + zr
+        mujoco.mj_forward(m, d)
+        zb, zw = d.qpos[car._jb], d.qpos[car._jw]
+        tyre = v.tyre.rate * max(0.0, v.tyre.radius - (car.layout.hub_height + zw - zr))
+        lift += tyre == 0.0
+        body_spring = d.qfrc_spring[car._vb]  # the suspension's springs on the body
+        assert d.qfrc_spring[car._vw] == pytest.approx(tyre - body_spring, abs=1e-9)
+    assert 0 < lift < 40  # both branches of the dead band were visited
+    car.reset()
+    assert m.tendon_lengthspring[car._tyre, 0] == car._tyre_gap  # the flat road again
 
 
 def test_preset_modes_are_realistic():
