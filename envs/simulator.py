@@ -169,8 +169,9 @@ class QuarterCar:
         self._tyre = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "tyre")
         self.layout = static_layout(self.vehicle, self._static_damper_force)
         # wheel position [m] at which the tyre touches a road at height 0 (tyre compression
-        # = gap + z_r - z_w); the road's height moves the tyre spring's length by as much
-        self._tyre_gap = self.vehicle.tyre.radius - self.layout.hub_height
+        # = gap + z_r - z_w): the tyre spring's length as built (envs.vehicle.build_spec); the
+        # road's height moves it by as much
+        self._tyre_gap = float(m.tendon_lengthspring[self._tyre, 0])
         self.reset()
 
     @property
