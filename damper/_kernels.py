@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 
 # The kernels never allocate: they work in place on arrays their caller owns and return
@@ -102,10 +104,24 @@ P_SIZE = P_OIL + 7
 
 
 # ---- tables (damper.models.build_passage_tables) --------------------------------------
-# rows of a table: dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right [m^3/(s Pa)],
-# 1 / (width of the interval from this node) [1/Pa] (0 at the last node)
-T_DP, T_Q, T_SLOPE_LEFT, T_SLOPE_RIGHT, T_INV_WIDTH = range(5)
-T_ROWS = 5
+# rows of a table, one column per node: dp [Pa], and the cubic on the interval from this node
+# to the next, Q(dp) = Q + u (slope + u (quad + u cubic)), u = dp - node [Pa] (Q [m^3/s],
+# slope [m^3/(s Pa)], quad [m^3/(s Pa^2)], cubic [m^3/(s Pa^3)]; 0 at the last node); then
+# the bucket map: for each bucket of |dp| (below), the index of its first node
+T_DP, T_Q, T_SLOPE, T_QUAD, T_CUBIC, T_BUCKET = range(6)
+T_ROWS = 6
+# buckets: a dp's bucket is read off its IEEE 754 bits (exponent and the top BUCKET_BITS bits
+# of the mantissa), 64 per octave of |dp| from 2^-10 to 2^30 Pa, in the order of dp: the
+# negative ones, one for |dp| < 2^-10, the positive ones. With at most one node in a bucket
+# the interval is that node's or the one before, found without a search.
+BUCKET_BITS = 6
+BUCKET_OCTAVES = (-10, 30)
+BUCKETS_PER_SIDE = (BUCKET_OCTAVES[1] - BUCKET_OCTAVES[0]) << BUCKET_BITS
+BUCKET_SHIFT = 52 - BUCKET_BITS
+BUCKET_KEY0 = (1023 + BUCKET_OCTAVES[0]) << BUCKET_BITS  # key of 2^-10: the biased exponent's bits
+N_BUCKETS = 2 * BUCKETS_PER_SIDE + 1
+TABLE_END = 2.0 ** BUCKET_OCTAVES[1]  # the tables' outermost nodes are at +-TABLE_END [Pa]
+
 # the net characteristics of the piston's two passages and of the base's two
 NET_PISTON = 0  # Q_0(dp) - Q_1(-dp), R -> C, against p_R - p_C
 NET_BASE = 1  # Q_2(dp) - Q_3(-dp), C -> E, against p_C - p_E
@@ -118,30 +134,29 @@ S_X = 2  # position at the end of the last step [m]
 S_V = 3  # velocity at the end of the last step [m/s]
 S_U = 4  # semi-active opening (lagged command) [-]
 S_EDISS = 5  # energy dissipated since reset [J]
-S_IDX0 = 6  # table interval found last, for each of the N_TABLES tables (search warm start)
-S_LAG_H = 8  # substep length the two lag factors below were computed for [s]
-S_LAG = 9  # exp(-h / tau) and exp(-h / (2 tau)) of the valve lag, 2 entries [-]
-O_PR = 11  # pressures [Pa]
-O_PC = 12
-O_PE = 13
-O_VOIDR = 14  # vapour-filled void volume of R [m^3]
-O_VOIDC = 15
-O_VG = 16  # gas volume [m^3]
-O_FORCE = 17  # rod force, tension positive [N]
-O_FFRIC = 18  # friction part of it [N]
-O_POWER = 19  # dissipated power [W]
-O_NEWTON = 20  # flow-network evaluations used in the last step (readout "network_evaluations")
-O_SUBSTEPS = 21  # substeps used in the last step
-S_QS_GUESS = 22  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
-S_MODEL = 25  # 1 once a network evaluation is on record (the linearised flows below are set)
+S_LAG_H = 6  # substep length the two lag factors below were computed for [s]
+S_LAG = 7  # exp(-h / tau) and exp(-h / (2 tau)) of the valve lag, 2 entries [-]
+O_PR = 9  # pressures [Pa]
+O_PC = 10
+O_PE = 11
+O_VOIDR = 12  # vapour-filled void volume of R [m^3]
+O_VOIDC = 13
+O_VG = 14  # gas volume [m^3]
+O_FORCE = 15  # rod force, tension positive [N]
+O_FFRIC = 16  # friction part of it [N]
+O_POWER = 17  # dissipated power [W]
+O_NEWTON = 18  # flow-network evaluations used in the last step (readout "network_evaluations")
+O_SUBSTEPS = 19  # substeps used in the last step
+S_QS_GUESS = 20  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
+S_MODEL = 23  # 1 once a network evaluation is on record (the linearised flows below are set)
 # that evaluation's pressures R, C, E [Pa], content flows Q_RC, Q_CE [m^3/s] and their slopes,
 # Q_RC's without the semi-active orifice's part (evaluated afresh at each start's opening)
-M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE = range(26, 33)
+M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE = range(24, 31)
 # an exact point of the gas law, gas volume [m^3], pressure [Pa], 1 / volume [1/m^3], that
 # the end of each dynamic substep expands about (:func:`gas_pressure_anchored`); 0: none yet
-S_GAS_REF = 33
-S_CORE = 36  # entries above are the state and readouts
-S_BACKUP = 36  # a copy of them taken at the start of each dynamic step (restored on a retry)
+S_GAS_REF = 31
+S_CORE = 34  # entries above are the state and readouts
+S_BACKUP = 34  # a copy of them taken at the start of each dynamic step (restored on a retry)
 S_SIZE = 2 * S_CORE
 
 # ---- element laws (1)-(3) of Hou et al. (2011), re-exported by damper.elements ----------
@@ -322,82 +337,86 @@ def passage_flow_direct(dp, P, o):
     return qs, g_series, y
 
 
+@intrinsic
+def float_bits(typingctx, x):
+    """The IEEE 754 bits of a float64, as an int64 (a bit cast, no conversion)."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
 @hot
-def passage_flow(dp, T, passage, S):
-    """Tabulated passage characteristic Q(dp): cubic Hermite on exact values and slopes.
+def table_interval(dp, T, passage):
+    """Index ``i`` of the table interval ``[dp_i, dp_i+1)`` that holds ``dp``, which must lie
+    strictly between the table's end nodes ``-TABLE_END`` and ``TABLE_END``.
+
+    The bucket of ``dp`` is read off its bits: for ``|dp| >= 2^-10`` the biased exponent and
+    the top ``BUCKET_BITS`` bits of the mantissa, taken together, count buckets of ``|dp|``
+    64 to an octave. The map ``T[passage, T_BUCKET]`` gives each bucket's first node; the
+    nodes before it are below ``dp``. A bucket holds at most one node except near the
+    valves' kinks, where the table is refined (9 % of a road stroke's lookups, measured):
+    the interval is then that node's or the one before, by one comparison and no branch.
+    A search from wherever the last lookup was, which a moving stroke sends tens of
+    intervals away, cost ~20 ns more per lookup in branches it could not predict.
+    """
+    key = (float_bits(abs(dp)) >> BUCKET_SHIFT) - BUCKET_KEY0
+    if key < 0:
+        b = BUCKETS_PER_SIDE
+    elif dp > 0.0:
+        b = BUCKETS_PER_SIDE + 1 + key
+    else:
+        b = BUCKETS_PER_SIDE - 1 - key
+    first = int(T[passage, T_BUCKET, b])
+    past = int(T[passage, T_BUCKET, b + 1])
+    xs = T[passage, T_DP]
+    if past - first > 1:  # a refined bucket: bisect its nodes
+        lo = first - 1
+        hi = past
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if xs[mid] <= dp:
+                lo = mid
+            else:
+                hi = mid
+        return lo
+    return first - 1 + (1 if xs[first] <= dp else 0)
+
+
+@hot
+def passage_flow(dp, T, passage):
+    """Tabulated passage characteristic Q(dp): piecewise cubic Hermite on exact values and slopes.
 
     ``T[passage]`` (the piston's or the base's net characteristic, ``NET_PISTON``,
-    ``NET_BASE``: two passages each, solved by :func:`passage_flow_direct`) holds rows (dp,
-    Q, dQ/ddp from the left, from the right, 1 / interval width) on a grid that is geometric in ``|dp|`` (24 nodes per decade,
-    1 mPa ... 1 GPa) with extra nodes exactly at the valve's cracking and lift-stop points,
+    ``NET_BASE``: two passages each, solved by :func:`passage_flow_direct`) holds nodes on a
+    grid that is geometric in ``|dp|`` (24 nodes per decade, 1 mPa ... 1 GPa, and the ends
+    at +-2^30 Pa) with extra nodes exactly at the valve's cracking and lift-stop points,
     where the slope jumps, and a geometric refinement just above them, where a stiff open
-    valve meets the holes' square law and the curve bends sharply. Between nodes the function
-    is smooth; the relative interpolation error is below 2e-6 (checked in the tests). Beyond the
-    table every element is a saturated orifice and ``Q ~ sqrt(dp)`` exactly. The interval
-    found last time (``S[S_IDX0 + passage]``) starts the search.
+    valve meets the holes' square law and the curve bends sharply. On each interval the
+    Hermite cubic through the exact values and one-sided slopes at its two nodes is stored
+    in powers of ``u = dp - dp_i`` (three fused multiply-adds, no division); the relative
+    interpolation error is below 2e-6 (checked in the tests). Beyond the table every element
+    is a saturated orifice and ``Q ~ sqrt(dp)`` exactly. The interval is found by
+    :func:`table_interval`.
 
     Returns
     -------
     (float, float)
         Flow [m^3/s] and dQ/d(dp) [m^3/(s Pa)].
     """
-    n = T.shape[2]
-    xs = T[passage, T_DP]
-    if dp >= xs[n - 1]:
-        q_end = T[passage, T_Q, n - 1]
-        ratio = math.sqrt(dp / xs[n - 1])
+    if not abs(dp) < TABLE_END:  # beyond the end nodes (a NaN too, which it carries on)
+        end = int(T[passage, T_BUCKET, N_BUCKETS]) if dp > 0.0 else 0
+        q_end = T[passage, T_Q, end]
+        ratio = math.sqrt(dp / T[passage, T_DP, end])
         return q_end * ratio, 0.5 * q_end * ratio / dp
-    if dp <= xs[0]:
-        q_end = T[passage, T_Q, 0]
-        ratio = math.sqrt(dp / xs[0])
-        return q_end * ratio, 0.5 * q_end * ratio / dp
-    i = int(S[S_IDX0 + passage])
-    if i < 0 or i > n - 2:
-        i = n // 2
-    # hunt from the last interval: gallop away from it, then bisect the bracket found (a
-    # Newton iteration usually moves a few intervals; a plain bisection of the whole table
-    # took ~10 unpredictable branches)
-    if dp >= xs[i + 1]:
-        lo = i + 1
-        hi = lo + 1
-        stride = 1
-        while hi < n - 1 and xs[hi] <= dp:
-            lo = hi
-            stride *= 2
-            hi = lo + stride
-        hi = min(hi, n - 1)
-    elif dp < xs[i]:
-        hi = i
-        lo = hi - 1
-        stride = 1
-        while lo > 0 and xs[lo] > dp:
-            hi = lo
-            stride *= 2
-            lo = hi - stride
-        lo = max(lo, 0)
-    else:
-        lo, hi = i, i + 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if xs[mid] <= dp:
-            lo = mid
-        else:
-            hi = mid
-    i = lo
-    S[S_IDX0 + passage] = i
-    x0 = xs[i]
-    width = xs[i + 1] - x0
-    # the interval's reciprocal width is tabulated: no division on the way to the flow
-    inv_width = T[passage, T_INV_WIDTH, i]
-    t = (dp - x0) * inv_width
-    q0 = T[passage, T_Q, i]
-    q1 = T[passage, T_Q, i + 1]
-    m0 = T[passage, T_SLOPE_RIGHT, i] * width
-    m1 = T[passage, T_SLOPE_LEFT, i + 1] * width
-    t2 = t * t
-    t3 = t2 * t
-    q = (2 * t3 - 3 * t2 + 1) * q0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * q1 + (t3 - t2) * m1
-    dq = ((6 * t2 - 6 * t) * (q0 - q1) + (3 * t2 - 4 * t + 1) * m0 + (3 * t2 - 2 * t) * m1) * inv_width
+    i = table_interval(dp, T, passage)
+    u = dp - T[passage, T_DP, i]
+    slope = T[passage, T_SLOPE, i]
+    quad = T[passage, T_QUAD, i]
+    cubic = T[passage, T_CUBIC, i]
+    q = T[passage, T_Q, i] + u * (slope + u * (quad + u * cubic))
+    dq = slope + u * (2.0 * quad + u * (3.0 * cubic))
     return q, max(dq, 0.0)
 
 
@@ -421,7 +440,7 @@ def specific_volume(p, P):
 
 
 @hot
-def network_flows(p_r, p_c, p_e, opening, P, T, S, inv_s_r, inv_s_c):
+def network_flows(p_r, p_c, p_e, opening, P, T, inv_s_r, inv_s_c):
     """Net flows R -> C and C -> E with their conductances.
 
     The element laws give the volume flow at the upstream state. The chamber balances count
@@ -442,8 +461,8 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S, inv_s_r, inv_s_c):
         flows Q_RC, Q_CE [m^3/s] whose products with the pressure drops are the heat rate,
         and the semi-active orifice's part of the content flow Q_RC and of its slope.
     """
-    q_piston, g_piston = passage_flow(p_r - p_c, T, NET_PISTON, S)
-    q_ce, g_ce = passage_flow(p_c - p_e, T, NET_BASE, S)
+    q_piston, g_piston = passage_flow(p_r - p_c, T, NET_PISTON)
+    q_ce, g_ce = passage_flow(p_c - p_e, T, NET_BASE)
     qsa, gsa = semi_active_flow(p_r - p_c, opening, P)
     q_rc = q_piston + qsa
     i_rc = inv_s_r if p_r >= p_c else inv_s_c
@@ -452,9 +471,9 @@ def network_flows(p_r, p_c, p_e, opening, P, T, S, inv_s_r, inv_s_c):
 
 
 @hot
-def network_flows_at(p_r, p_c, p_e, opening, P, T, S):
+def network_flows_at(p_r, p_c, p_e, opening, P, T):
     """:func:`network_flows` at pressures alone (specific volumes from the equation of state)."""
-    return network_flows(p_r, p_c, p_e, opening, P, T, S, 1.0 / specific_volume(p_r, P), 1.0 / specific_volume(p_c, P))
+    return network_flows(p_r, p_c, p_e, opening, P, T, 1.0 / specific_volume(p_r, P), 1.0 / specific_volume(p_c, P))
 
 
 @hot
@@ -665,7 +684,7 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening, inv_vr, inv_vc)
     # 1 / s(p) = nu / V off the vapour floor (the equation of state solved); on it s(p_vap)
     inv_s_r = nur * inv_vr if pr > P[P_PVAP] else P[P_INV_S_VAP]
     inv_s_c = nuc * inv_vc if pc > P[P_PVAP] else P[P_INV_S_VAP]
-    qrc, grc, qce, gce, vrc, vce, qsa, gsa = network_flows(pr, pc, pe, opening, P, T, S, inv_s_r, inv_s_c)
+    qrc, grc, qce, gce, vrc, vce, qsa, gsa = network_flows(pr, pc, pe, opening, P, T, inv_s_r, inv_s_c)
     rr = nur - nur0 + h * qrc
     rc = nuc - nuc0 - h * qrc + h * qce
     # the heat rate uses volume flows; the linearised starts take the content flows without
@@ -1051,13 +1070,13 @@ def dynamic_step(S, P, T, x1, v1, dt, command, max_substep):
 
 
 @kernel
-def _branch(which, dp, opening, T, P, S):
+def _branch(which, dp, opening, T, P):
     """Net flow of the piston (which=0, R -> C vs p_R - p_C) or base (which=1, C -> E)."""
     if which == 0:
-        q, g = passage_flow(dp, T, NET_PISTON, S)
+        q, g = passage_flow(dp, T, NET_PISTON)
         qs, gs = semi_active_flow(dp, opening, P)
         return q + qs, g + gs
-    return passage_flow(dp, T, NET_BASE, S)
+    return passage_flow(dp, T, NET_BASE)
 
 
 @kernel
@@ -1070,13 +1089,13 @@ def _balance(which, p, target, p_vap, opening, T, P, S):
       ``Q_RC(p_vap - p) - Q_CE(p - p_E) - target``
     """
     if which == 0:
-        q, g = _branch(0, p, opening, T, P, S)
+        q, g = _branch(0, p, opening, T, P)
         return target - q, -g
     if which == 1:
-        q, g = _branch(1, p, opening, T, P, S)
+        q, g = _branch(1, p, opening, T, P)
         return target - q, -g
-    q1, g1 = _branch(0, p_vap - p, opening, T, P, S)
-    q2, g2 = _branch(1, p - S[O_PE], opening, T, P, S)
+    q1, g1 = _branch(0, p_vap - p, opening, T, P)
+    q2, g2 = _branch(1, p - S[O_PE], opening, T, P)
     return q1 - q2 - target, -(g1 + g2)
 
 
@@ -1165,7 +1184,7 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
         pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap, 2)
         if not math.isfinite(pc):
             return math.nan
-    qrc, grc, qce, gce, vrc, vce, _qsa, _gsa = network_flows_at(pr, pc, pe, u, P, T, S)
+    qrc, grc, qce, gce, vrc, vce, _qsa, _gsa = network_flows_at(pr, pc, pe, u, P, T)
     force, friction = rod_force(pr, pc, v1, P)
     power = vrc * (pr - pc) + vce * (pc - pe) + friction * v1
     S[S_EDISS] += 0.5 * dt * (power + S[O_POWER])

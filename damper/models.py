@@ -150,7 +150,8 @@ def chamber_geometry(params: DamperParameters) -> dict[str, float]:
 
 
 TABLE_DECADES = (-3, 9)
-"""Range of |dp| the passage tables cover: 1 mPa ... 1 GPa."""
+"""Range of |dp| of the passage tables' geometric grid: 1 mPa ... 1 GPa (the end nodes are at
++-2^30 Pa, ``damper._kernels.TABLE_END``)."""
 TABLE_PER_DECADE = 24
 
 
@@ -192,9 +193,9 @@ def _hermite_midpoints(rows: np.ndarray) -> np.ndarray:
     return 0.5 * (rows[1, :-1] + rows[1, 1:]) + 0.125 * width * (rows[3, :-1] - rows[2, 1:])
 
 
-def _refined_table(kinks: list[float], flow) -> tuple[np.ndarray, set]:
-    """Rows of one characteristic ``flow(dp) -> (Q, dQ/ddp)`` with slope jumps at ``kinks``,
-    and the kinks kept (those inside the table's range).
+def _refined_table(kinks: list[float], flow) -> np.ndarray:
+    """Rows (dp, Q, slope from the left, from the right) of one characteristic
+    ``flow(dp) -> (Q, dQ/ddp)`` with slope jumps at ``kinks``.
 
     The grid is geometric in ``|dp|`` with nodes on the kinks and a refinement just above
     them (just below, for a kink at a negative drop); then every interval whose midpoint
@@ -203,12 +204,14 @@ def _refined_table(kinks: list[float], flow) -> tuple[np.ndarray, set]:
     """
     lo, hi = TABLE_DECADES
     magnitudes = np.logspace(lo, hi, (hi - lo) * TABLE_PER_DECADE + 1)
+    magnitudes = np.append(magnitudes, k.TABLE_END)
     base = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
-    kinks = [x for x in kinks if magnitudes[0] < abs(x) < magnitudes[-1]]
+    kinks = [x for x in kinks if magnitudes[0] < abs(x) < magnitudes[-2]]
     # beyond a kink the curve bends sharply (a stiff open valve meets the holes' square law):
     # nodes at kink * (1 + 10^-4 ... 10^0.5), 16 per decade of the offset
     refine = [x * (1.0 + np.logspace(-4, 0.5, 73)) for x in kinks]
     grid = np.unique(np.concatenate([base, kinks, *refine]))
+    grid = grid[np.abs(grid) <= k.TABLE_END]  # the end nodes close the table (refinements of a kink near them)
     # drop nodes closer than 1e-9 relative to a kink (zero-width intervals)
     keep = np.ones(grid.size, bool)
     for x in kinks:
@@ -226,7 +229,7 @@ def _refined_table(kinks: list[float], flow) -> tuple[np.ndarray, set]:
             break
         rows = np.concatenate([rows, _passage_rows(mids[bad], kink_set, flow)], axis=1)
         rows = rows[:, np.argsort(rows[0], kind="stable")]
-    return rows, kink_set
+    return rows
 
 
 def build_passage_tables(P: np.ndarray) -> np.ndarray:
@@ -240,9 +243,13 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (2, 5, n)
-        For each table the rows dp [Pa], Q [m^3/s], dQ/ddp from the left and from the right,
-        1 / (dp of the next node - dp) [1/Pa] (rows ``damper._kernels.T_*``).
+    ndarray, shape (2, 6, max(nodes, N_BUCKETS + 1))
+        For each table (rows ``damper._kernels.T_*``): the nodes' dp [Pa]; on the interval
+        from each node to the next, the Hermite cubic through the exact values and one-sided
+        slopes at both ends in powers of ``u = dp - node``: value, slope, quadratic and
+        cubic coefficients (0 at the last node); and the bucket map, each bucket's first
+        node (:func:`damper._kernels.table_interval`). Node columns past a table's last node
+        are 0 (the map, 64 buckets to an octave, is longer than the ~900 nodes).
     """
     def single(i):
         o = k.PASSAGE0 + i * k.PASSAGE_SIZE
@@ -262,34 +269,51 @@ def build_passage_tables(P: np.ndarray) -> np.ndarray:
     kinks = [_valve_kinks(P, k.PASSAGE0 + i * k.PASSAGE_SIZE) for i in range(4)]
     kinks = [kinks[0] + [-x for x in kinks[1]], kinks[2] + [-x for x in kinks[3]]]
     tables = [_refined_table(kk, flow) for kk, flow in zip(kinks, flows)]
-    n = max(rows.shape[1] for rows, _ in tables)
-    T = np.zeros((len(tables), k.T_ROWS, n))
-    for i, ((rows, kink_set), flow) in enumerate(zip(tables, flows)):
-        if rows.shape[1] < n:  # pad: split the widest positive interval (in ratio), again and again
-            nodes = list(rows[0, rows[0] > 0])
-            extra = []
-            while len(extra) < n - rows.shape[1]:
-                x = np.array(nodes)
-                j = int(np.argmax(x[1:] / x[:-1]))
-                nodes.insert(j + 1, math.sqrt(x[j] * x[j + 1]))
-                extra.append(nodes[j + 1])
-            rows = np.concatenate([rows, _passage_rows(np.array(extra), kink_set, flow)], axis=1)
-            rows = rows[:, np.argsort(rows[0], kind="stable")]
-        T[i, :4] = rows
-    # the reciprocal widths, so that a lookup does not divide (0 after the last node)
-    T[:, k.T_INV_WIDTH, :-1] = 1.0 / np.diff(T[:, k.T_DP], axis=1)
-    # the kernels divide without checks (IEEE): a parameter set at the edge of double
-    # precision that passed every rule must not leave a NaN or inf here for them to find
-    for i, assembly in enumerate(("piston", "base")):
-        bad = ~np.isfinite(T[i, :k.T_INV_WIDTH]).all(axis=0)
+    columns = max(max(rows.shape[1] for rows in tables), k.N_BUCKETS + 1)
+    T = np.zeros((len(tables), k.T_ROWS, columns))
+    for i, (assembly, rows) in enumerate(zip(("piston", "base"), tables)):
+        n = rows.shape[1]
+        # the kernels divide without checks (IEEE): a parameter set at the edge of double
+        # precision that passed every rule must not leave a NaN or inf here for them to find
+        bad = ~np.isfinite(rows).all(axis=0)
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
             raise ParameterError(
-                f"the {assembly} valve assembly's flow is not finite at a pressure drop of {T[i, k.T_DP, j]:.6g} Pa "
-                f"(flow {T[i, k.T_Q, j]!r} m^3/s, slopes {T[i, k.T_SLOPE_LEFT, j]!r}, {T[i, k.T_SLOPE_RIGHT, j]!r}): "
+                f"the {assembly} valve assembly's flow is not finite at a pressure drop of {rows[0, j]:.6g} Pa "
+                f"(flow {rows[1, j]!r} m^3/s, slopes {rows[2, j]!r}, {rows[3, j]!r}): "
                 f"a parameter of its holes or valves is outside what double precision can evaluate"
             )
+        dp, q, slope_left, slope_right = rows
+        width = np.diff(dp)
+        secant = np.diff(q) / width
+        m0, m1 = slope_right[:-1], slope_left[1:]
+        T[i, k.T_DP, :n] = dp
+        T[i, k.T_Q, :n] = q
+        T[i, k.T_SLOPE, :n - 1] = m0
+        T[i, k.T_QUAD, :n - 1] = (3.0 * secant - 2.0 * m0 - m1) / width
+        T[i, k.T_CUBIC, :n - 1] = (m0 + m1 - 2.0 * secant) / (width * width)
+        if not np.isfinite(T[i, :k.T_BUCKET]).all():
+            raise ParameterError(f"the {assembly} valve assembly's interpolated flow is not finite: a parameter of "
+                                 f"its holes or valves is outside what double precision can evaluate")
+        T[i, k.T_BUCKET, :k.N_BUCKETS + 1] = _bucket_map(dp)
     return T
+
+
+def _bucket_key(dp: np.ndarray) -> np.ndarray:
+    """Bucket of each dp, as :func:`damper._kernels.table_interval` reads it off the bits;
+    the end nodes +-TABLE_END fall just outside (N_BUCKETS and -1)."""
+    dp = np.asarray(dp, dtype=np.float64)
+    key = (np.abs(dp).view(np.int64) >> k.BUCKET_SHIFT) - k.BUCKET_KEY0
+    return np.where(key < 0, k.BUCKETS_PER_SIDE,
+                    np.where(dp > 0.0, k.BUCKETS_PER_SIDE + 1 + key, k.BUCKETS_PER_SIDE - 1 - key))
+
+
+def _bucket_map(nodes: np.ndarray) -> np.ndarray:
+    """Index of each bucket's first node, for buckets 0 ... N_BUCKETS (the last: past them all)."""
+    keys = _bucket_key(nodes)
+    if not (np.all(np.diff(keys) >= 0) and keys[0] == -1 and keys[-1] == k.N_BUCKETS):
+        raise AssertionError("passage table: node buckets out of order (a node beyond the end nodes)")
+    return np.searchsorted(keys, np.arange(k.N_BUCKETS + 1), side="left")
 
 
 def _derive_oil_constants(P: np.ndarray) -> None:

@@ -143,7 +143,7 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
         pr, _, _ = k.oil_pressure(nur, P[k.P_VR0] - P[k.P_AR] * x, P)
         pc, _, _ = k.oil_pressure(nuc, P[k.P_VC0] + P[k.P_AP] * x, P)
         pe, _, _ = k.gas_pressure(P[k.P_NUTOT] - nur - nuc, P)
-        qrc, _, qce = k.network_flows_at(pr, pc, pe, min(max(opening, 0.0), 1.0), P, T, S)[:3]
+        qrc, _, qce = k.network_flows_at(pr, pc, pe, min(max(opening, 0.0), 1.0), P, T)[:3]
         force, _ = k.rod_force(pr, pc, rel, P)
         length = SUSPENSION_LENGTH + x
         spring = k_s * (length - free)  # tension pulls body and wheel together

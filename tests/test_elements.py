@@ -162,17 +162,63 @@ def test_passage_tables_match_direct_solution(params, soft):
         params = params.replace(**{"piston.rebound_valve.spring_rate": 1e3, "piston.rebound_valve.max_lift": 5e-3})
     d = DynamicDamper(params)
     rng = np.random.default_rng(0)
-    S = np.zeros(k.S_SIZE)
     for net, forward, backward in ((k.NET_PISTON, 0, 1), (k.NET_BASE, 2, 3)):
         of, ob = (k.PASSAGE0 + i * k.PASSAGE_SIZE for i in (forward, backward))
         for dp in np.concatenate([10 ** rng.uniform(-2, 8.5, 500), -(10 ** rng.uniform(-2, 8.5, 500))]):
             qf, gf, _ = k.passage_flow_direct(dp, d._P, of)
             qb, gb, _ = k.passage_flow_direct(-dp, d._P, ob)
-            q, g = k.passage_flow(dp, d._T, net, S)
+            q, g = k.passage_flow(dp, d._T, net)
             assert q == pytest.approx(qf - qb, rel=1e-6, abs=1e-15), (PASSAGES[forward], dp)
             # the slope of a cubic Hermite is one order less accurate than its value (measured
             # 2.4e-5 worst in 6000 draws); Newton only needs it roughly
             assert g == pytest.approx(gf + gb, rel=1e-4, abs=1e-18), (PASSAGES[forward], dp)
+
+
+def test_table_interval_is_the_sorted_search(params):
+    """The interval a lookup reads off the dp's bits and the bucket map is the one a sorted
+    search gives (numpy's searchsorted: the last node <= dp), exactly, everywhere inside the
+    table: at random drops over all its decades, at every node, just beside every node and
+    every bucket edge (where the bits change), at +-0 and in the buckets a kink's
+    refinement fills with several nodes."""
+    d = DynamicDamper(params)
+    rng = np.random.default_rng(1)
+    for net in (k.NET_PISTON, k.NET_BASE):
+        n = int(d._T[net, k.T_BUCKET, k.N_BUCKETS]) + 1
+        nodes = d._T[net, k.T_DP, :n]
+        assert nodes[0] == -k.TABLE_END and nodes[-1] == k.TABLE_END and np.all(np.diff(nodes) > 0)
+        per = 1 << k.BUCKET_BITS
+        edges = np.concatenate([2.0 ** e * (1.0 + np.arange(per) / per) for e in range(*k.BUCKET_OCTAVES)])
+        edges = np.concatenate([edges, -edges])
+        inner = nodes[1:-1]
+        probes = np.concatenate([
+            np.sign(rng.normal(size=4000)) * 10 ** rng.uniform(-4, 9, 4000),
+            inner, np.nextafter(inner, -np.inf), np.nextafter(inner, np.inf),
+            edges, np.nextafter(edges, -np.inf), np.nextafter(edges, np.inf),
+            [0.0, -0.0, 5e-324, -5e-324, 1e-300, -1e-300],
+            np.nextafter([k.TABLE_END, -k.TABLE_END], 0.0),
+        ])
+        counts = np.diff(d._T[net, k.T_BUCKET, :k.N_BUCKETS + 1])
+        assert counts.max() > 1  # the refined buckets are among those checked
+        for dp in probes:
+            assert k.table_interval(dp, d._T, net) == np.searchsorted(nodes, dp, side="right") - 1, dp
+
+
+def test_beyond_the_table_the_flow_is_the_saturated_orifice_law(params):
+    """Past the end nodes (+-2^30 Pa) every element is a saturated orifice: Q ~ sqrt(dp)
+    from the end node's value, continuous there; a NaN drop gives a NaN flow (the step's
+    check turns it into an error), never an index outside the table."""
+    d = DynamicDamper(params)
+    for net in (k.NET_PISTON, k.NET_BASE):
+        end = int(d._T[net, k.T_BUCKET, k.N_BUCKETS])
+        for sign, j in ((1.0, end), (-1.0, 0)):
+            q_end = d._T[net, k.T_Q, j]
+            assert k.passage_flow(sign * k.TABLE_END, d._T, net)[0] == q_end
+            q, g = k.passage_flow(sign * 4.0 * k.TABLE_END, d._T, net)
+            assert q == pytest.approx(2.0 * q_end, rel=1e-15)
+            assert g == pytest.approx(0.25 * q_end / (sign * k.TABLE_END), rel=1e-15)
+            inside = k.passage_flow(np.nextafter(sign * k.TABLE_END, 0.0), d._T, net)[0]
+            assert inside == pytest.approx(q_end, rel=1e-9)
+        assert math.isnan(k.passage_flow(math.nan, d._T, net)[0])
 
 
 def test_a_table_that_is_not_finite_is_a_named_error(params):
@@ -352,7 +398,6 @@ def test_flows_from_contents_equal_flows_from_pressures(params):
     against ``network_flows_at``, which computes s from the pressure (rounding: 1e-13)."""
     d = DynamicDamper(params)
     P, T = d._P, d._T
-    S = np.zeros(k.S_SIZE)
     vr, vc = P[k.P_VR0], P[k.P_VC0]
     floor = 0.5 * P[k.P_PVAP]  # a target below the vapour pressure: that chamber cavitates
     # (a cavitating chamber is the lowest pressure, so the last case puts the reserve below it
@@ -366,6 +411,6 @@ def test_flows_from_contents_equal_flows_from_pressures(params):
         inv_r = nur / vr if pr > P[k.P_PVAP] else P[k.P_INV_S_VAP]
         inv_c = nuc / vc if pc > P[k.P_PVAP] else P[k.P_INV_S_VAP]
         for opening in (0.0, 0.4):
-            hot = k.network_flows(pr, pc, pe, opening, P, T, S, inv_r, inv_c)
-            reference = k.network_flows_at(pr, pc, pe, opening, P, T, S)
+            hot = k.network_flows(pr, pc, pe, opening, P, T, inv_r, inv_c)
+            reference = k.network_flows_at(pr, pc, pe, opening, P, T)
             np.testing.assert_allclose(hot, reference, rtol=1e-13, atol=0.0)
