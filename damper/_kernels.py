@@ -150,13 +150,13 @@ O_SUBSTEPS = 19  # substeps used in the last step
 S_QS_GUESS = 20  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
 S_MODEL = 23  # 1 once a network evaluation is on record (the linearised flows below are set)
 # that evaluation's pressures R, C, E [Pa], content flows Q_RC, Q_CE [m^3/s] and their slopes,
-# Q_RC's without the semi-active orifice's part (evaluated afresh at each start's opening)
-M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE = range(24, 31)
+# the semi-active orifice's part of Q_RC and of its slope, and its opening [-]
+M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE, M_QSA, M_GSA, M_OPENING = range(24, 34)
 # an exact point of the gas law, gas volume [m^3], pressure [Pa], 1 / volume [1/m^3], that
 # the end of each dynamic substep expands about (:func:`gas_pressure_anchored`); 0: none yet
-S_GAS_REF = 31
-S_CORE = 34  # entries above are the state and readouts
-S_BACKUP = 34  # a copy of them taken at the start of each dynamic step (restored on a retry)
+S_GAS_REF = 34
+S_CORE = 37  # entries above are the state and readouts
+S_BACKUP = 37  # a copy of them taken at the start of each dynamic step (restored on a retry)
 S_SIZE = 2 * S_CORE
 
 # ---- element laws (1)-(3) of Hou et al. (2011), re-exported by damper.elements ----------
@@ -687,9 +687,9 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening, inv_vr, inv_vc)
     qrc, grc, qce, gce, vrc, vce, qsa, gsa = network_flows(pr, pc, pe, opening, P, T, inv_s_r, inv_s_c)
     rr = nur - nur0 + h * qrc
     rc = nuc - nuc0 - h * qrc + h * qce
-    # the heat rate uses volume flows; the linearised starts take the content flows without
-    # the semi-active orifice's part (its opening changes from stage to stage)
-    return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce, qrc - qsa, qce, grc - gsa
+    # the heat rate uses volume flows; the linearised starts the content flows and the
+    # semi-active orifice's part of them (its opening can change from stage to stage)
+    return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce, qrc, qce, qsa, gsa
 
 
 @hot
@@ -719,7 +719,10 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     next evaluation, at the point returned, then usually finds the stage converged (measured
     on a class C road at a 300 Pa tolerance, stages in the order of
     :func:`_extrapolated_euler_substep`: 3.75 instead of 6.8 evaluations per step; 3.52 at
-    the 1 kPa now used). Convergence is still judged
+    the 1 kPa now used). The semi-active orifice is continued linearly too when the stage's
+    opening is that evaluation's (a held command, once its lag has settled): on a class C road
+    at an opening of 0.3 that took 3.37 instead of 3.43 evaluations per step, and no square
+    roots; at another opening it is evaluated afresh. Convergence is still judged
     only on real evaluations, so the stage's accuracy is what ``_TOL_P`` gives.
 
     Returns
@@ -731,14 +734,19 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     pe, dpe, vg = gas_pressure_near(P[P_NUTOT] - nur - nuc, S[O_VG], S[O_PE], P)
     if not vg > 0.0:
         return nur, nuc
-    # the semi-active orifice exactly, at this stage's opening (content flow: over the
-    # upstream chamber's specific volume, V / nu away from the vapour floor)
-    qsa, gsa = semi_active_flow(pr - pc, opening, P)
-    inv_s = nur * inv_vr if pr >= pc else nuc * inv_vc
+    ddp = (pr - pc) - (S[M_PR] - S[M_PC])
     grc = S[M_GRC]
     gce = S[M_GCE]
-    qrc = S[M_QRC] + grc * ((pr - pc) - (S[M_PR] - S[M_PC])) + qsa * inv_s
-    grc += gsa * inv_s
+    if opening == S[M_OPENING]:
+        qrc = S[M_QRC] + grc * ddp
+    else:
+        # the orifice exactly, at this stage's opening, the rest continued linearly (content
+        # flow: over the upstream chamber's specific volume, V / nu off the vapour floor)
+        qsa, gsa = semi_active_flow(pr - pc, opening, P)
+        inv_s = nur * inv_vr if pr >= pc else nuc * inv_vc
+        grc -= S[M_GSA]
+        qrc = S[M_QRC] - S[M_QSA] + grc * ddp + qsa * inv_s
+        grc += gsa * inv_s
     qce = S[M_QCE] + gce * ((pc - pe) - (S[M_PC] - S[M_PE]))
     rr = nur - base_r + h * qrc
     rc = nuc - base_c - h * qrc + h * qce
@@ -805,7 +813,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     while True:
         accept = False
         if nur_t > 0.0 and nuc_t > 0.0 and P[P_NUTOT] - nur_t - nuc_t > 0.0:
-            rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, pgrc_t = _residual(
+            rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, cqsa_t, cgsa_t = _residual(
                 S, P, T, nur_t, nuc_t, base_r, base_c, vr, vc, h, opening, inv_vr, inv_vc)
             evaluations += 1
             merit_t = (rr_t * scale_r) ** 2 + (rc_t * scale_c) ** 2
@@ -827,7 +835,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
             continue
         nur, nuc = nur_t, nuc_t
         rr, rc, pr, dpr, pc, dpc, pe, dpe = rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t
-        qrc, grc, qce, gce, cqrc, cqce, pgrc = qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, pgrc_t
+        qrc, grc, qce, gce, cqrc, cqce, cqsa, cgsa = qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, cqsa_t, cgsa_t
         merit = merit_t
         if updates == _MAX_NEWTON:
             return fail
@@ -851,9 +859,12 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     S[M_PC] = pc
     S[M_PE] = pe
     S[M_QRC] = cqrc
-    S[M_GRC] = pgrc
+    S[M_GRC] = grc
     S[M_QCE] = cqce
     S[M_GCE] = gce
+    S[M_QSA] = cqsa
+    S[M_GSA] = cgsa
+    S[M_OPENING] = opening
     # the pressures after the last update (below _TOL_P in pressure terms): its linear
     # continuation, off by (update)^2 / p, under 25 Pa even at twice the vapour pressure and
     # ~0.1 Pa at working pressures; at or near the vapour floor (a void can open or close)

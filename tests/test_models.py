@@ -419,3 +419,33 @@ def test_default_substep_loop_shape_converged(params, amplitude, frequency):
     _, _, _, fine = sine_run(DynamicDamper(params, max_substep=1e-5), amplitude, frequency)
     coarse, fine = last_cycle([coarse, fine], frequency)
     assert np.abs(coarse - fine).max() <= 0.015 * np.abs(fine).max()
+
+
+def test_a_held_opening_starts_newton_from_the_linearised_orifice(params):
+    """With the semi-active opening the same as at the last evaluation (a held command), each
+    stage's start continues the orifice's flow linearly from it instead of evaluating it
+    afresh. Only the start changes, not what the stages converge to: against a run whose
+    command moves by 1e-9 every step (so every start evaluates the orifice, on a virtually
+    identical damper), on a five-sine stroke up to 0.65 m/s, the force agrees to the stage
+    solver's tolerance. Each chamber's pressure is solved until Newton's next update is under
+    1 kPa, so two solves may differ by that much in each chamber; the force is
+    p_R (A_p - A_rod) - p_C A_p. The evaluations per step stay within a few percent
+    (measured: 3.088 against 3.083 here; 3.37 against 3.43 on a class C road stroke)."""
+    d = DynamicDamper(params)
+    dt = 1e-3
+    t = dt * np.arange(1, 2001)
+    waves = ((1.3, 0.012), (2.9, 0.006), (5.1, 0.004), (8.7, 0.003), (12.3, 0.002))
+    x = sum(a * np.sin(2 * np.pi * f * t) for f, a in waves)
+    v = sum(a * 2 * np.pi * f * np.cos(2 * np.pi * f * t) for f, a in waves)
+    runs = {}
+    for name, wobble in (("held", 0.0), ("moving", 1e-9)):
+        d.reset(0.0, float(v[0]), 0.3)
+        forces, evaluations = [], 0.0
+        for i in range(t.size):
+            forces.append(d.step(float(x[i]), float(v[i]), dt, 0.3 + (wobble if i % 2 else 0.0)))
+            evaluations += d.readout["network_evaluations"]
+        runs[name] = (np.array(forces), evaluations / t.size)
+    (f_held, ev_held), (f_moving, ev_moving) = runs["held"], runs["moving"]
+    tolerance = 1e3 * (d._P[k.P_AR] + d._P[k.P_AP])
+    assert np.abs(f_held - f_moving).max() < tolerance
+    assert abs(ev_held - ev_moving) < 0.05 * ev_moving
