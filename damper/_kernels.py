@@ -1210,27 +1210,27 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
 
 
 @kernel
-def _views(buf):
-    p0 = S_SIZE
-    t0 = S_SIZE + P_SIZE
-    P = buf[p0:t0]
+def _views(packed):
+    """The parameters and the tables in one packed array ``[P | T]`` (damper.models)."""
+    P = packed[:P_SIZE]
     n = int(P[P_TABLE_N])
-    return buf[:p0], P, buf[t0:t0 + N_TABLES * T_ROWS * n].reshape((N_TABLES, T_ROWS, n))
+    return P, packed[P_SIZE:P_SIZE + N_TABLES * T_ROWS * n].reshape((N_TABLES, T_ROWS, n))
 
 
 @kernel
-def dynamic_step_buffer(buf, x1, v1, dt, command):
-    """:func:`dynamic_step` on a packed buffer; NaN also for dt <= 0 or command outside [0, 1]."""
+def dynamic_step_packed(S, packed, x1, v1, dt, command):
+    """:func:`dynamic_step` with ``[P | T]`` packed in one array (the copies of a damper share
+    it; each has its own state ``S``); NaN also for dt <= 0 or command outside [0, 1]."""
     if not (0.0 < dt < math.inf and 0.0 <= command <= 1.0):
         return math.nan
-    S, P, T = _views(buf)
+    P, T = _views(packed)
     return dynamic_step(S, P, T, x1, v1, dt, command, P[P_MAX_SUBSTEP])
 
 
 @kernel
-def quasi_static_step_buffer(buf, x1, v1, dt, command):
-    """:func:`quasi_static_step` on a packed buffer; NaN also for bad dt or command."""
+def quasi_static_step_packed(S, packed, x1, v1, dt, command):
+    """:func:`quasi_static_step` with ``[P | T]`` packed; NaN also for bad dt or command."""
     if not (0.0 < dt < math.inf and 0.0 <= command <= 1.0):
         return math.nan
-    S, P, T = _views(buf)
+    P, T = _views(packed)
     return quasi_static_step(S, P, T, x1, v1, dt, command)

@@ -460,8 +460,10 @@ class _Hydraulic(Damper):
         T = build_passage_tables(P)
         P[k.P_TABLE_N] = T.shape[2]
         P[k.P_MAX_SUBSTEP] = max_substep
-        # one buffer [state | parameters | tables]: the compiled step takes a single array
-        self._buf = np.concatenate([np.zeros(k.S_SIZE), P, T.ravel()])
+        # the compiled step takes two arrays: the state, and the parameters and tables packed
+        # in one, which the damper's copies share (they are never written after this)
+        self._S = np.zeros(k.S_SIZE)
+        self._packed = np.concatenate([P, T.ravel()])
         self._make_views()
         self.reset()
 
@@ -473,7 +475,7 @@ class _Hydraulic(Damper):
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
         try:
-            force = self._step(self._buf, position, velocity, dt, command)
+            force = self._step(self._S, self._packed, position, velocity, dt, command)
         except TypingError:
             _check_step_inputs(self, position, velocity, dt, command)
             raise
@@ -485,17 +487,16 @@ class _Hydraulic(Damper):
         return force
 
     def _make_views(self) -> None:
-        n = int(self._buf[k.S_SIZE + k.P_TABLE_N])
-        self._S = self._buf[:k.S_SIZE]
-        self._P = self._buf[k.S_SIZE:k.S_SIZE + k.P_SIZE]
-        self._T = self._buf[k.S_SIZE + k.P_SIZE:].reshape(k.N_TABLES, k.T_ROWS, n)
+        n = int(self._packed[k.P_TABLE_N])
+        self._P = self._packed[:k.P_SIZE]
+        self._T = self._packed[k.P_SIZE:].reshape(k.N_TABLES, k.T_ROWS, n)
 
     def copy(self) -> "_Hydraulic":
-        """An independent copy with the same state (parameters are immutable and shared)."""
+        """An independent copy with the same state; the parameters and tables (immutable,
+        about 0.5 MB) are shared, so a batch of copies costs a state row each."""
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
-        new._buf = self._buf.copy()
-        new._make_views()
+        new._S = self._S.copy()
         return new
 
     @property
@@ -645,7 +646,7 @@ class DynamicDamper(_Hydraulic):
             raise ValueError(f"max_substep = {max_substep!r} s must be in [1e-6, 0.01] s")
         self.max_substep = float(max_substep)
         super().__init__(params, max_substep)
-        self._step = k.dynamic_step_buffer
+        self._step = k.dynamic_step_packed
 
     _failure = "no convergence even with 2^8 times the substeps"
 
@@ -678,7 +679,7 @@ class QuasiStaticDamper(_Hydraulic):
 
     def __init__(self, params: DamperParameters | None = None) -> None:
         super().__init__(params)
-        self._step = k.quasi_static_step_buffer
+        self._step = k.quasi_static_step_packed
 
     _failure = "the valve network cannot pass the flow the stroke demands"
 

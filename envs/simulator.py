@@ -369,15 +369,15 @@ class Drive:
         m, d = car.model, car.data
         h = car.timestep
         damper = car.damper
-        # the damper's compiled step on its buffer when it has one: no wrapper per step
+        # the damper's compiled step on its arrays when it has one: no wrapper per step
         if isinstance(damper, _Hydraulic):
-            kernel, buf = damper._step, damper._buf
+            kernel, state, packed = damper._step, damper._S, damper._packed
         else:
-            kernel, buf = None, None
+            kernel, state, packed = None, None, None
         return (m, d, h, 0.5 * h, d.qpos, d.qvel, d.qacc, d.ctrl, int(car._jb), int(car._jw), int(car._vb),
                 int(car._vw), car._a_damper, car._a_tyre, d.mocap_pos[car._mocap], m.tendon_lengthspring[car._tyre],
                 car.vehicle.tyre.rate, car.vehicle.tyre.damping, car.vehicle.tyre.radius, car._tyre_gap,
-                mujoco.mj_step, kernel, buf,
+                mujoco.mj_step, kernel, state, packed,
                 damper.step, self._record_p, damper._S if self._record_p else None, O_PR)
 
     @property
@@ -431,7 +431,7 @@ class Drive:
         else:
             zr_i, zm_i, vr_i = zr_all[i0:i1], zm_all[i0:i1], vr_all[i0:i1]
         (m, d, h, half, qpos, qvel, qacc, ctrl, jb, jw, ib, iw, ad, at, mocap_row, tyre_spring, k_t, c_t, radius,
-         free_gap, mj_step, kernel, buf, step_damper, record_p, S, p0) = self._loop_constants
+         free_gap, mj_step, kernel, state, packed, step_damper, record_p, S, p0) = self._loop_constants
         extend, extend_p = self._log.extend, self._log_p.extend
         force, a_rel, a_wheel = self._force, self._a_rel, self._a_wheel
         i = i0
@@ -449,7 +449,7 @@ class Drive:
                     v_mid = v + half * a_rel
                     x_mid = x + half * v_mid
                     if kernel is not None:
-                        force = kernel(buf, x_mid, v_mid, h, u)
+                        force = kernel(state, packed, x_mid, v_mid, h, u)
                         if force != force:
                             force = step_damper(x_mid, v_mid, h, u)  # raises with the reason
                     else:

@@ -285,15 +285,19 @@ def test_copy_is_independent_and_identical(params):
     assert fa == fb  # bit for bit
     b.step(0.0, -1.0, 1e-3)
     assert a.force == fa[-1]
+    # the immutable parameters and tables (about 0.5 MB) are shared, the state is not: a batch
+    # of 10000 copies holds one set of tables
+    assert b._packed is a._packed and not np.shares_memory(a._S, b._S)
+    assert a._packed.nbytes > 100 * a._S.nbytes
 
 
 @pytest.mark.parametrize("cls", [DynamicDamper, QuasiStaticDamper])
 def test_reset_restores_the_fresh_state(params, cls):
     a = cls(params)
-    fresh = a._buf.copy()
+    fresh = a._S.copy()
     sine_run(a, 0.02, 3.0)
     a.reset()
-    np.testing.assert_array_equal(a._buf[:k.S_CORE], fresh[:k.S_CORE])  # every state entry
+    np.testing.assert_array_equal(a._S[:k.S_CORE], fresh[:k.S_CORE])  # every state entry
 
 
 @pytest.mark.parametrize("cls", [DynamicDamper, QuasiStaticDamper])
