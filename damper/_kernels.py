@@ -355,11 +355,12 @@ def table_interval(dp, T, passage):
     The bucket of ``dp`` is read off its bits: for ``|dp| >= 2^-10`` the biased exponent and
     the top ``BUCKET_BITS`` bits of the mantissa, taken together, count buckets of ``|dp|``
     64 to an octave. The map ``T[passage, T_BUCKET]`` gives each bucket's first node; the
-    nodes before it are below ``dp``. A bucket holds at most one node except near the
-    valves' kinks, where the table is refined (9 % of a road stroke's lookups, measured):
-    the interval is then that node's or the one before, by one comparison and no branch.
-    A search from wherever the last lookup was, which a moving stroke sends tens of
-    intervals away, cost ~20 ns more per lookup in branches it could not predict.
+    nodes before it are below ``dp``. In a bucket with at most one node the interval is that
+    node's or the one before: one comparison, no branch. The buckets near the valves' kinks,
+    where the table is refined, hold more and are bisected (9 % of the lookups on a replayed
+    class C road stroke). A search from wherever the last lookup was, which a moving stroke
+    sends tens of intervals away, cost ~20 ns more per lookup in branches the processor
+    could not predict (measured on that stroke's pressure drops).
     """
     key = (float_bits(abs(dp)) >> BUCKET_SHIFT) - BUCKET_KEY0
     if key < 0:
