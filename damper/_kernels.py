@@ -516,6 +516,26 @@ def oil_pressure(content, volume, P):
 
 
 @hot
+def oil_pressure_with(content, volume, P, stiffness):
+    """:func:`oil_pressure`, its stiffness taken as ``stiffness`` if that is > 0 (a known
+    value nearby, for Newton's Jacobian: :func:`_stage`), computed if not."""
+    inv_content = 1.0 / content
+    qa = P[P_C1] * content
+    qb = P[P_QB] * content - volume
+    qc = P[P_C2] * content
+    disc = math.sqrt(qb * qb + 4.0 * qa * qc)
+    if qb > 0.0:
+        p = (qb + disc) * (P[P_HALF_BETA_LIQ] * inv_content)
+    else:
+        p = 2.0 * qc / (disc - qb) if disc - qb > 0.0 else 0.0
+    if p <= P[P_PVAP]:
+        return P[P_PVAP], 0.0, max(volume - content * P[P_S_VAP], 0.0)
+    if stiffness > 0.0:
+        return p, stiffness, 0.0
+    return p, oil_stiffness(content, volume, p, P), 0.0
+
+
+@hot
 def oil_stiffness(content, volume, p, P):
     """dp/d(nu) of :func:`oil_pressure` at its pressure ``p`` above the vapour floor
     [Pa/m^3]: ``-(V / nu) / (nu s'(p))``, ``s'(p) = -(1 - alpha0) / beta - alpha0 p0 / p^2``,
@@ -674,12 +694,13 @@ def _predict_content(content, d_content, pressure, d_pressure, void, volume, P):
 
 
 @hot
-def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening, inv_vr, inv_vc):
+def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening, inv_vr, inv_vc, dpr_known, dpc_known):
     """Residuals ``nu - nu0 + h Q_out(nu)`` of an implicit stage, the pieces of their
     Jacobian, the volume flows Q_RC, Q_CE (for the heat rate) and the content flows;
-    ``inv_vr``, ``inv_vc`` are 1 / V of the chambers [1/m^3]."""
-    pr, dpr, void_r = oil_pressure(nur, vr, P)
-    pc, dpc, void_c = oil_pressure(nuc, vc, P)
+    ``inv_vr``, ``inv_vc`` are 1 / V of the chambers [1/m^3]; ``dpr_known``, ``dpc_known``
+    the chambers' stiffnesses to take for the Jacobian (0: compute them)."""
+    pr, dpr, void_r = oil_pressure_with(nur, vr, P, dpr_known)
+    pc, dpc, void_c = oil_pressure_with(nuc, vc, P, dpc_known)
     # the gas law from the substep's start, which S still holds (exact there)
     pe, dpe, vg = gas_pressure_near(P[P_NUTOT] - nur - nuc, S[O_VG], S[O_PE], P)
     # 1 / s(p) = nu / V off the vapour floor (the equation of state solved); on it s(p_vap)
@@ -728,13 +749,14 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
 
     Returns
     -------
-    (float, float)
-        The contents of R and C to start Newton's method from [m^3]; the input if the step
-        leaves the admissible contents.
+    (float, float, float, float)
+        The contents of R and C to start Newton's method from [m^3], the input if the step
+        leaves the admissible contents; and the chambers' stiffnesses dp/dnu at the known
+        pressures [Pa/m^3] (0 if the gas is used up), which the stage's Jacobian then keeps.
     """
     pe, dpe, vg = gas_pressure_near(P[P_NUTOT] - nur - nuc, S[O_VG], S[O_PE], P)
     if not vg > 0.0:
-        return nur, nuc
+        return nur, nuc, 0.0, 0.0
     ddp = (pr - pc) - (S[M_PR] - S[M_PC])
     grc = S[M_GRC]
     gce = S[M_GCE]
@@ -758,8 +780,8 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
     if (math.isfinite(d_r) and math.isfinite(d_c) and nur + d_r > 0.0 and nuc + d_c > 0.0
             and P[P_NUTOT] - nur - nuc - d_r - d_c > 0.0 and vg + d_r + d_c > 0.0
             and pr + dpr * d_r > 2.0 * P[P_PVAP] and pc + dpc * d_c > 2.0 * P[P_PVAP]):
-        return nur + d_r, nuc + d_c
-    return nur, nuc
+        return nur + d_r, nuc + d_c, dpr, dpc
+    return nur, nuc, 0.0, 0.0
 
 
 @hot
@@ -776,7 +798,14 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     pressure-scaled residual norm (Armijo rule) prevents that. It stops when the
     pressure-equivalent of the next update is below ``_TOL_P`` in every chamber and in the
     reserve; that update is applied with the flows of the last evaluation (they differ from
-    the final ones by less than the tolerance).
+    the final ones by less than the tolerance). When the start is linearised, the Jacobian
+    keeps the chambers' stiffnesses dp/dnu from it (a chord method in those two entries). The
+    stage moves a chamber's pressure by kPa to tens of kPa; with the preset's 0.2 % of air the
+    stiffness changes by 2 % per 10 kPa at the 0.5 MPa charge and by 0.07 % at 2 MPa, which
+    slows Newton's convergence by as little, and an evaluation needs no division for them (measured
+    on the class C road stroke: 0.95 of the step's time at an opening of 0.3, 0.98 at 0;
+    evaluations unchanged or fewer). Near the vapour floor, and without a linearised start,
+    they are computed at every evaluation.
 
     Returns
     -------
@@ -792,12 +821,14 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     scale_c = P[P_BETA] * inv_vc
     nur = start_r
     nuc = start_c
+    dpr_known = 0.0
+    dpc_known = 0.0
     if not (nur > 0.0 and nuc > 0.0 and P[P_NUTOT] - nur - nuc > 0.0):
         nur = base_r
         nuc = base_c
     elif S[S_MODEL] > 0.0 and start_pr > 2.0 * P[P_PVAP] and start_pc > 2.0 * P[P_PVAP]:
         # away from the vapour floor, where the pressures are smooth in the contents
-        nur, nuc = _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, start_pr, start_pc, opening, inv_vr, inv_vc)
+        nur, nuc, dpr_known, dpc_known = _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, start_pr, start_pc, opening, inv_vr, inv_vc)
     fail = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     # the start, each Newton step and each of its line-search trials are evaluated at one
     # place in the loop: one inlined copy of the network instead of two, a third less code
@@ -815,7 +846,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
         accept = False
         if nur_t > 0.0 and nuc_t > 0.0 and P[P_NUTOT] - nur_t - nuc_t > 0.0:
             rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, cqsa_t, cgsa_t = _residual(
-                S, P, T, nur_t, nuc_t, base_r, base_c, vr, vc, h, opening, inv_vr, inv_vc)
+                S, P, T, nur_t, nuc_t, base_r, base_c, vr, vc, h, opening, inv_vr, inv_vc, dpr_known, dpc_known)
             evaluations += 1
             merit_t = (rr_t * scale_r) ** 2 + (rc_t * scale_c) ** 2
             if evaluations == 1:
