@@ -500,19 +500,7 @@ def oil_pressure(content, volume, P):
         Pressure [Pa], dp/d(nu) [Pa/m^3] (0 while cavitating), void volume [m^3]; the
         content must be > 0 (every caller checks it first).
     """
-    inv_content = 1.0 / content
-    qa = P[P_C1] * content
-    qb = P[P_QB] * content - volume
-    qc = P[P_C2] * content
-    disc = math.sqrt(qb * qb + 4.0 * qa * qc)
-    # qa p^2 - qb p - qc = 0; pick the cancellation-free form of the positive root
-    if qb > 0.0:
-        p = (qb + disc) * (P[P_HALF_BETA_LIQ] * inv_content)
-    else:
-        p = 2.0 * qc / (disc - qb) if disc - qb > 0.0 else 0.0
-    if p <= P[P_PVAP]:
-        return P[P_PVAP], 0.0, max(volume - content * P[P_S_VAP], 0.0)
-    return p, oil_stiffness(content, volume, p, P), 0.0
+    return oil_pressure_with(content, volume, P, 0.0)
 
 
 @hot
@@ -524,6 +512,7 @@ def oil_pressure_with(content, volume, P, stiffness):
     qb = P[P_QB] * content - volume
     qc = P[P_C2] * content
     disc = math.sqrt(qb * qb + 4.0 * qa * qc)
+    # qa p^2 - qb p - qc = 0; pick the cancellation-free form of the positive root
     if qb > 0.0:
         p = (qb + disc) * (P[P_HALF_BETA_LIQ] * inv_content)
     else:
