@@ -698,7 +698,7 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening, inv_vr, inv_vc,
     qrc, grc, qce, gce, vrc, vce, qsa, gsa = network_flows(pr, pc, pe, opening, P, T, inv_s_r, inv_s_c)
     rr = nur - nur0 + h * qrc
     rc = nuc - nuc0 - h * qrc + h * qce
-    # the heat rate uses volume flows; the linearised starts the content flows and the
+    # the heat rate uses volume flows; the linearised starts take the content flows and the
     # semi-active orifice's part of them (its opening can change from stage to stage)
     return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce, qrc, qce, qsa, gsa
 
