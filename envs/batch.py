@@ -1,13 +1,14 @@
-"""Many quarter cars stepped together: multi-car MuJoCo models, one compiled loop per shard.
+"""Many quarter cars stepped together: multi-car MuJoCo models, one compiled loop per block.
 
 Layout
 ------
 ``N`` cars are packed up to 64 to a MuJoCo model (each car attached at the origin with a
 prefix, so its bodies, tendons and actuators are those of :func:`envs.vehicle.build_spec`
 for its own vehicle and damper, without the geoms, camera and light only a viewer needs).
-The cars are split into one shard per thread; a shard runs a hold a block of 256 cars at a
-time (their MuJoCo data stays in the core's cache), each block's hold one call of a compiled
-loop (:func:`envs._batch_kernels.run_steps`, between refills of the road input): for every
+The cars are split into one shard of models per thread, and the shards' models into blocks
+of about 64 cars (their MuJoCo data stays in the core's cache). The threads share out a hold's
+blocks as they go, each taking the next block not yet run, and a block runs the whole hold in
+one call of a compiled loop (:func:`envs._batch_kernels.run_steps`, between refills of the road input): for every
 car the per-step work of the simulator's loop (damper at mid-step, tyre damping, road), then
 MuJoCo's C ``mj_step`` on each of the block's models, then the accelerations and the log.
 Both slide joints of a car have diagonal mass entries and every force element belongs to one
@@ -43,7 +44,9 @@ __all__ = ["BatchDrive", "CarBatch", "copies"]
 
 _SERIAL_BELOW = 64  # cars: smaller batches run in one thread unless threads are asked for
 _CHUNK = 256  # physics steps of road input computed at a time (memory: N x chunk x 3 floats)
-_BLOCK_CARS = 256  # cars run together through a hold (their models' data fit in a core's cache)
+# cars run together through a hold: their models' data stay in a core's cache, and a hold has
+# enough blocks for the threads to share them out as they go (see BatchDrive.hold)
+_BLOCK_CARS = 64
 
 
 class CarBatch:
@@ -95,8 +98,8 @@ class CarBatch:
             self.threads = 1  # a small batch runs faster in one thread
         if per_model is not None and not (isinstance(per_model, int) and per_model >= 1):
             raise ValueError(f"CarBatch: per_model = {per_model!r} must be an integer >= 1")
-        # one shard of consecutive cars per thread, each with its own MuJoCo batch: the threads
-        # never wait for each other within a hold (MuJoCo and the kernels release the GIL)
+        # one shard of consecutive cars per thread, each with its own models: the threads never
+        # wait for each other within a hold (MuJoCo and the kernels release the GIL)
         count = min(self.threads, self.size)
         bounds = np.linspace(0, self.size, count + 1).round().astype(int)
         self.shards = [_Shard(cars, int(a), int(z), per_model) for a, z in zip(bounds[:-1], bounds[1:])]
@@ -172,6 +175,13 @@ class _Shard:
     def where(self, local: int) -> tuple[int, int]:
         """(model, slot) of a shard-local car index."""
         return divmod(int(local), self.per_model)
+
+
+def _blocks(shard: _Shard) -> list[tuple[int, int]]:
+    """The shard's models in blocks of about ``_BLOCK_CARS`` cars, as (first, past-last) indices."""
+    per_block = max(1, _BLOCK_CARS // shard.per_model)
+    count = len(shard.models)
+    return [(k0, min(k0 + per_block, count)) for k0 in range(0, count, per_block)]
 
 
 def copies(car: QuarterCar, n: int) -> list[QuarterCar]:
@@ -472,13 +482,18 @@ class BatchDrive:
         frozen = np.flatnonzero(~active)
         if frozen.size:
             kept = self._state_of(frozen)
-        shards = self.batch.shards
-        if len(shards) == 1:
-            self._run_shard(shards[0], active, steps)
-        else:  # one thread per shard; they share no state and never wait for each other
+        blocks = [(shard, k0, k1) for shard in self.batch.shards for k0, k1 in _blocks(shard)]
+        if len(self.batch.shards) == 1:
+            for block in blocks:
+                self._run_block(*block, active, steps)
+        else:
+            # the blocks are independent: each thread takes the next one not yet run when it is
+            # free, so a core that runs slower (a busy machine, a core taken by its host) runs
+            # fewer of them instead of holding up the hold (a fixed share per thread ran at
+            # twice the slower core's speed)
             if self._pool is None:
-                self._pool = ThreadPoolExecutor(max_workers=len(shards))
-            for future in [self._pool.submit(self._run_shard, s, active, steps) for s in shards]:
+                self._pool = ThreadPoolExecutor(max_workers=len(self.batch.shards))
+            for future in [self._pool.submit(self._run_block, *block, active, steps) for block in blocks]:
                 future.result()
         if frozen.size:
             self._set_state(frozen, kept)
@@ -486,21 +501,12 @@ class BatchDrive:
             self.alive[np.flatnonzero(self.error_code)] = False
             self._collect_errors()
 
-    def _run_shard(self, shard: _Shard, active: np.ndarray, steps: int) -> None:
-        """``steps`` physics steps of the cars of one shard: the compiled loop, a few models at
-        a time, refilling the road input between its calls (views of the per-car arrays).
-
-        The cars are independent, so a block of models runs all its steps before the next
-        block starts: its MuJoCo data and car arrays stay in the core's cache (a whole shard
-        of 10000 cars, ~50 MB, would be streamed from memory every step)."""
-        per = shard.per_model
-        block = max(1, _BLOCK_CARS // per)
-        for k0 in range(0, len(shard.models), block):
-            k1 = min(k0 + block, len(shard.models))
-            self._run_block(shard, k0, k1, active, steps)
-
     def _run_block(self, shard: _Shard, k0: int, k1: int, active: np.ndarray, steps: int) -> None:
-        """``steps`` physics steps of models ``k0 ... k1 - 1`` of a shard and their cars."""
+        """``steps`` physics steps of models ``k0 ... k1 - 1`` of a shard and their cars: the
+        compiled loop, refilling the road input between its calls (views of the per-car
+        arrays). The cars are independent, so a block runs all its steps before the next block
+        starts: its MuJoCo data and car arrays stay in the core's cache (a whole shard of 10000
+        cars, ~50 MB, would be streamed from memory every step)."""
         per = shard.per_model
         a = shard.start + k0 * per
         z = min(shard.start + k1 * per, shard.stop)

@@ -52,7 +52,7 @@ def test_a_batch_gives_the_single_runs_bit_for_bit(fidelity):
 
 def test_packing_threads_and_blocks_do_not_change_the_result(monkeypatch):
     """Cars per model, threads, and the blocks of models a hold runs one after another (a
-    block of 1-2 cars here, 256 by default) only reorder independent work."""
+    block of 1-2 cars here, 64 by default) only reorder independent work."""
     import envs.batch
 
     cars = [QuarterCar(damper=DynamicDamper()) for _ in range(4)]
@@ -66,6 +66,38 @@ def test_packing_threads_and_blocks_do_not_change_the_result(monkeypatch):
         outs.append(np.array([drive.result(c).body_acceleration for c in range(4)]))
     for out in outs[1:]:
         assert np.array_equal(outs[0], out)
+
+
+def test_a_slower_thread_runs_fewer_blocks(monkeypatch):
+    """The threads share out a hold's blocks as they go: while one thread is held up (a core
+    its host took, a busy core), the other runs the blocks left, and each runs exactly once.
+    The hold-up (0.5 s) is a hundred times what the other blocks take together, so the
+    count does not depend on the machine's speed."""
+    import threading
+    import time
+
+    import envs.batch
+
+    monkeypatch.setattr(envs.batch, "_BLOCK_CARS", 1)
+    drive = BatchDrive(CarBatch([QuarterCar(damper=DynamicDamper()) for _ in range(8)], per_model=1, threads=2),
+                       iso8608_road("C", 200.0, seed=3), 15.0, 0.1)
+    real = BatchDrive._run_block
+    runs, lock, slow = [], threading.Lock(), []
+
+    def run_block(self, shard, k0, k1, active, steps):
+        with lock:
+            if not slow:
+                slow.append(threading.get_ident())
+            runs.append((threading.get_ident(), shard.start + k0))
+        if threading.get_ident() == slow[0]:
+            time.sleep(0.5)
+        real(self, shard, k0, k1, active, steps)
+
+    monkeypatch.setattr(BatchDrive, "_run_block", run_block)
+    drive.hold(0.3, 5)
+    assert sorted(car for _, car in runs) == list(range(8))
+    assert sum(1 for thread, _ in runs if thread == slow[0]) == 1
+    assert np.all(drive.steps == 5)
 
 
 def test_restart_is_a_fresh_single_run():
