@@ -67,36 +67,33 @@ def _reference_chain(iterations, seed):
     return x
 
 
-def machine_reference(iterations: int = 40_000_000, rounds: int = 3) -> dict:
+def machine_reference(iterations: int = 60_000_000) -> dict:
     """How fast this machine runs at this moment, by a loop that has nothing of this project.
 
     Returns
     -------
     dict
         ``ns_per_iteration``: one thread's time per link of :func:`_reference_chain` [ns]
-        (three clock cycles: 1.5 ns at 2 GHz); ``cores``: the work of two threads running it at
-        once, the slower one's time counted, in units of one thread alone (2.0 on two free
-        cores). Each time is the best of ``rounds``, one thread and two taken in turns.
+        (three clock cycles: 1.5 ns at 2 GHz); ``cores``: what two threads running it at
+        once give, in units of one thread alone (2.0 on two free cores).
     """
     _reference_chain(10, 3)  # compiled
-    times = [0.0, 0.0, 0.0]  # the last run's: one thread alone, then two at once
+    start = time.perf_counter()
+    _reference_chain(iterations, 3)
+    alone = time.perf_counter() - start
+    times = [0.0, 0.0]
 
-    def run(i, seed):
+    def run(i):
         t0 = time.perf_counter()
-        _reference_chain(iterations, seed)
+        _reference_chain(iterations, 5 + i)
         times[i] = time.perf_counter() - t0
 
-    alone = pair = np.inf
-    for r in range(rounds):
-        run(0, 3 + r)
-        alone = min(alone, times[0])
-        threads = [threading.Thread(target=run, args=(i, 5 + i + r)) for i in (1, 2)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        pair = min(pair, max(times[1], times[2]))
-    return {"ns_per_iteration": alone / iterations * 1e9, "cores": 2.0 * alone / pair}
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return {"ns_per_iteration": alone / iterations * 1e9, "cores": alone / times[0] + alone / times[1]}
 
 
 def _say_machine(when: str, ref: dict, say) -> None:
