@@ -13,20 +13,15 @@ Prints (and returns) in one run, so the ratios are measured on the same machine 
   agrees with the simulator.
 
 Every figure is the best of ``rounds`` (the machine is shared and noisy); the dynamic and
-linear-law batches are measured in turns, so their ratio is of the same moments. Before the
-batches and after them it times a reference loop that has nothing of this project in it
-(:func:`machine_reference`), so that a run on a machine that was slow at the time, or whose
-second core was busy, can be told from a slower program.
+linear-law batches are measured in turns, so their ratio is of the same moments.
 """
 
 from __future__ import annotations
 
-import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from damper import DynamicDamper, LinearDamper, QuasiStaticDamper
 from damper import _kernels as k
@@ -34,7 +29,7 @@ from envs import QuarterCar, iso8608_road
 from envs.batch import BatchDrive, CarBatch, copies
 from envs.vehicle import GRAVITY, SUSPENSION_LENGTH
 
-__all__ = ["BenchResult", "machine_reference", "run_bench", "solve_ivp_quarter_car"]
+__all__ = ["BenchResult", "run_bench", "solve_ivp_quarter_car"]
 
 SPEED = 20.0  # m/s, class C road
 
@@ -46,7 +41,6 @@ class BenchResult:
     batch_linear: dict  # N -> car-steps/s, linear law
     vector_env: dict  # num_envs -> env steps/s
     solve_ivp: dict  # rate and agreement of the scipy peer
-    machine: dict = field(default_factory=dict)  # "before" / "after" the batches: machine_reference()
 
     def rows(self) -> list[tuple[str, float, str]]:
         out = [(f"single car, {name}", rate, "steps/s") for name, rate in self.single.items()]
@@ -55,50 +49,6 @@ class BenchResult:
         out += [(f"vector env, {n} cars", rate, "env steps/s") for n, rate in self.vector_env.items()]
         out += [("solve_ivp peer (BDF), dynamic damper", self.solve_ivp["car_steps_per_s"], "car-steps/s")]
         return out
-
-
-@njit(nogil=True, cache=True)
-def _reference_chain(iterations, seed):
-    """``iterations`` links of a chain of three one-cycle integer operations, each needing the
-    last: its time is the clock cycles the thread got, untouched by memory or by this code."""
-    x = seed
-    for _ in range(iterations):
-        x = (x ^ (x >> 1)) + 1
-    return x
-
-
-def machine_reference(iterations: int = 60_000_000) -> dict:
-    """How fast this machine runs at this moment, by a loop that has nothing of this project.
-
-    Returns
-    -------
-    dict
-        ``ns_per_iteration``: one thread's time per link of :func:`_reference_chain` [ns]
-        (three clock cycles: 1.5 ns at 2 GHz); ``cores``: what two threads running it at
-        once give, in units of one thread alone (2.0 on two free cores).
-    """
-    _reference_chain(10, 3)  # compiled
-    start = time.perf_counter()
-    _reference_chain(iterations, 3)
-    alone = time.perf_counter() - start
-    times = [0.0, 0.0]
-
-    def run(i):
-        t0 = time.perf_counter()
-        _reference_chain(iterations, 5 + i)
-        times[i] = time.perf_counter() - t0
-
-    threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    return {"ns_per_iteration": alone / iterations * 1e9, "cores": alone / times[0] + alone / times[1]}
-
-
-def _say_machine(when: str, ref: dict, say) -> None:
-    say(f"machine {when}: reference loop {ref['ns_per_iteration']:.3f} ns per iteration on one thread; "
-        f"two threads at once give {ref['cores']:.2f} of it")
 
 
 def _best(rounds: int, measure) -> float:
@@ -240,16 +190,12 @@ def run_bench(*, rounds: int = 3, sizes=(1, 100, 1000, 10000), single_seconds: f
     dynamic_car = QuarterCar(damper=DynamicDamper())
     linear_car = QuarterCar(damper=LinearDamper(1500.0, 600.0))
     batch, batch_linear = {}, {}
-    machine = {"before": machine_reference()}
-    _say_machine("before the batches", machine["before"], say)
     for n in sizes:
         steps = int(min(4000, max(20, batch_car_steps // n)))
         batch[n], batch_linear[n] = _best_interleaved(rounds, lambda: _batch_rate(copies(dynamic_car, n), road, steps),
                                                       lambda: _batch_rate(copies(linear_car, n), road, steps))
         say(f"batch N={n:<6} dynamic {batch[n]:12,.0f} car-steps/s   linear law {batch_linear[n]:12,.0f} "
             f"car-steps/s   ratio {batch[n] / batch_linear[n]:.2f}")
-    machine["after"] = machine_reference()
-    _say_machine("after them", machine["after"], say)
     vector = {}
     for n in env_sizes:
         env_steps = int(max(20, min(500, 20000 // n)))
@@ -268,6 +214,5 @@ def run_bench(*, rounds: int = 3, sizes=(1, 100, 1000, 10000), single_seconds: f
     say(f"solve_ivp (BDF) peer       {peer['car_steps_per_s']:12,.0f} car-steps/s "
         f"({peer_seconds:g} s simulated in {wall:.1f} s); body acceleration RMS {peer['rms_body_acceleration_peer']:.4f}"
         f" vs ours {rms:.4f} m/s^2, difference RMS {peer['rms_difference']:.4f}")
-    return BenchResult(single=single, batch=batch, batch_linear=batch_linear, vector_env=vector, solve_ivp=peer,
-                       machine=machine)
+    return BenchResult(single=single, batch=batch, batch_linear=batch_linear, vector_env=vector, solve_ivp=peer)
 

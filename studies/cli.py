@@ -742,10 +742,6 @@ def _run_bench(args) -> int:
         parts = ([f"met at N = {', '.join(map(str, met))}"] if met else []) + (
             [f"{'not' if met else 'not met'} at N = {', '.join(map(str, missed))}"] if missed else [])
         print(f"target {label}: " + "; ".join(parts))
-    # the absolute target needs the machine's two cores; say when this run did not have them
-    cores = min(ref["cores"] for ref in result.machine.values())
-    print(f"the machine during the batches: two threads of the reference loop gave {cores:.2f} of one"
-          + (" (its two cores were not both free: the absolute figures are low)" if cores < 1.8 else ""))
     print(f"wrote {args.out / 'bench.json'}")
     return 0
 

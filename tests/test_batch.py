@@ -192,18 +192,6 @@ def test_the_simulator_agrees_with_a_solve_ivp_model_of_the_same_car():
     assert np.sqrt(np.mean((acc - ours) ** 2)) < 0.06 * rms
 
 
-def test_machine_reference_is_not_optimised_away():
-    """The reference loop's links depend each on the last, three one-cycle integer operations
-    each: at most 6 GHz that is at least 0.5 ns a link, however the compiler schedules it (a
-    loop folded into a formula would take none). Two threads give at most two cores' worth
-    (2.5: timer noise over a 0.1 s run)."""
-    from studies.bench import machine_reference
-
-    ref = machine_reference(20_000_000)
-    assert ref["ns_per_iteration"] > 0.5
-    assert 0.0 < ref["cores"] < 2.5
-
-
 def test_qcar_bench_quick(tmp_path, capsys):
     import json
 
@@ -214,9 +202,6 @@ def test_qcar_bench_quick(tmp_path, capsys):
     assert set(data["batch"]) == {"1", "3"} and data["solve_ivp"]["car_steps_per_s"] > 0
     out = capsys.readouterr().out
     assert "of the linear-law batch" in out
-    for when in ("before", "after"):  # the machine's reference loop, around the batches
-        assert data["machine"][when]["ns_per_iteration"] > 0 and 0 < data["machine"][when]["cores"] < 2.5
-    assert "two threads of the reference loop gave" in out
     # the verdicts follow the figures written (the targets: 1e6 car-steps/s; half the linear law)
     met = [n for n in ("1", "3") if data["batch"][n] >= 1e6]
     half = [n for n in ("1", "3") if data["batch"][n] >= 0.5 * data["batch_linear"][n]]
