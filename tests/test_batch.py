@@ -81,6 +81,7 @@ def test_a_slower_thread_runs_fewer_blocks(monkeypatch):
     monkeypatch.setattr(envs.batch, "_BLOCK_CARS", 1)
     drive = BatchDrive(CarBatch([QuarterCar(damper=DynamicDamper()) for _ in range(8)], per_model=1, threads=2),
                        iso8608_road("C", 200.0, seed=3), 15.0, 0.1)
+    drive.hold(0.3, 1)  # compiled (in a fresh install that takes longer than the hold-up)
     real = BatchDrive._run_block
     runs, lock, slow = [], threading.Lock(), []
 
@@ -97,7 +98,7 @@ def test_a_slower_thread_runs_fewer_blocks(monkeypatch):
     drive.hold(0.3, 5)
     assert sorted(car for _, car in runs) == list(range(8))
     assert sum(1 for thread, _ in runs if thread == slow[0]) == 1
-    assert np.all(drive.steps == 5)
+    assert np.all(drive.steps == 6)
 
 
 def test_restart_is_a_fresh_single_run():
