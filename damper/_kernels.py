@@ -19,7 +19,9 @@ k      passage                    forward    elements
 3      base intake                E -> C     rectangular base holes, check valve (2)
 =====  =========================  =========  ==========================================
 
-plus the semi-active bypass orifice R <-> C.
+plus the semi-active bypass orifice R <-> C and, in a semi-active (CDC) damper, the
+proportional control valve R -> E (:func:`control_valve_flow`), both set by the lagged
+command.
 """
 
 from __future__ import annotations
@@ -100,7 +102,19 @@ P_C2 = P_OIL + 3  # alpha0 p0 [Pa]
 P_HALF_BETA_LIQ = P_OIL + 4  # beta / (2 (1 - alpha0)) [Pa]
 P_S_VAP = P_OIL + 5  # s(p_vap) [-]
 P_INV_S_VAP = P_OIL + 6  # 1 / s(p_vap) [-]
-P_SIZE = P_OIL + 7
+# the proportional control valve R -> E (damper.parameters.ControlValve); all 0: none
+P_CV = P_OIL + 7
+P_CV_ON = P_CV  # 1 if the damper has one
+P_CV_INV_B2 = P_CV + 1  # 1 / A_bleed^2 at command 0 [1/m^4]
+P_CV_INV_B2_SLOPE = P_CV + 2  # its change to command 1 [1/m^4]
+P_CV_DP0 = P_CV + 3  # blow-off pressure at command 0 [Pa]
+P_CV_DP0_SLOPE = P_CV + 4  # its change to command 1 [Pa]
+P_CV_INV_A2 = P_CV + 5  # 1 / A_port^2 at command 0 [1/m^4]
+P_CV_INV_A2_SLOPE = P_CV + 6  # its change to command 1 [1/m^4]
+P_CV_OPENING = P_CV + 7  # the main stage's opening pressure (its transition pressure) [Pa]
+P_CV_CD_SQRT = P_CV + 8  # C_d sqrt(2/rho)
+P_CV_DPT_AREA = P_CV + 9  # the bleed's transition pressure times its area [Pa m^2]
+P_SIZE = P_CV + 10
 
 
 # ---- tables (damper.models.build_passage_tables) --------------------------------------
@@ -150,13 +164,14 @@ O_SUBSTEPS = 19  # substeps used in the last step
 S_QS_GUESS = 20  # quasi-static: last solutions of its 3 balances (Newton warm starts) [Pa]
 S_MODEL = 23  # 1 once a network evaluation is on record (the linearised flows below are set)
 # that evaluation's pressures R, C, E [Pa], content flows Q_RC, Q_CE [m^3/s] and their slopes,
-# the semi-active orifice's part of Q_RC and of its slope, and its opening [-]
-M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE, M_QSA, M_GSA, M_OPENING = range(24, 34)
+# the semi-active orifice's part of Q_RC and of its slope, its opening [-], and the control
+# valve's content flow Q_RE and its slope
+M_PR, M_PC, M_PE, M_QRC, M_GRC, M_QCE, M_GCE, M_QSA, M_GSA, M_OPENING, M_QRE, M_GRE = range(24, 36)
 # an exact point of the gas law, gas volume [m^3], pressure [Pa], 1 / volume [1/m^3], that
 # the end of each dynamic substep expands about (:func:`gas_pressure_anchored`); 0: none yet
-S_GAS_REF = 34
-S_CORE = 37  # entries above are the state and readouts
-S_BACKUP = 37  # a copy of them taken at the start of each dynamic step (restored on a retry)
+S_GAS_REF = 36
+S_CORE = 39  # entries above are the state and readouts
+S_BACKUP = 39  # a copy of them taken at the start of each dynamic step (restored on a retry)
 S_SIZE = 2 * S_CORE
 
 # ---- element laws (1)-(3) of Hou et al. (2011), re-exported by damper.elements ----------
@@ -434,6 +449,35 @@ def semi_active_flow(dp, opening, P):
 
 
 @hot
+def control_valve_flow(dp, opening, P):
+    """Proportional control valve R -> E at lagged ``opening`` in [0, 1] (0 hardest), forward
+    drop ``dp = p_R - p_E`` [Pa]; 0 for a damper without one.
+
+    The main stage is closed below the blow-off pressure ``dp_0(u)`` and above it an orifice
+    (1) of opening ``A(u)`` on the excess ``dp - dp_0(u)``, regularised over the opening
+    pressure, both blended between the hard and soft settings
+    (:class:`damper.parameters.ControlValve`); in parallel a bleed orifice (1) of area
+    ``A_b(u)``, whose transition pressure grows like ``1 / A_b`` (a smaller hydraulic
+    diameter, as for the bypass orifice).
+
+    Returns
+    -------
+    (float, float)
+        Flow [m^3/s] and dQ/d(dp) [m^3/(s Pa)].
+    """
+    if P[P_CV_ON] == 0.0:
+        return 0.0, 0.0
+    inv_bleed = math.sqrt(P[P_CV_INV_B2] + opening * P[P_CV_INV_B2_SLOPE])
+    qb, gb = orifice_flow(dp, P[P_CV_CD_SQRT] / inv_bleed, P[P_CV_DPT_AREA] * inv_bleed)
+    excess = dp - (P[P_CV_DP0] + opening * P[P_CV_DP0_SLOPE])
+    if excess <= 0.0:
+        return qb, gb
+    inv_area = math.sqrt(P[P_CV_INV_A2] + opening * P[P_CV_INV_A2_SLOPE])
+    qm, gm = orifice_flow(excess, P[P_CV_CD_SQRT] / inv_area, P[P_CV_OPENING])
+    return qb + qm, gb + gm
+
+
+@hot
 def specific_volume(p, P):
     """s(p) of :func:`oil_pressure`: volume at ``p`` per volume at ambient pressure [-]."""
     air = P[P_AIR]
@@ -456,19 +500,23 @@ def network_flows(p_r, p_c, p_e, opening, P, T, inv_s_r, inv_s_c):
 
     Returns
     -------
-    (float, float, float, float, float, float, float, float)
+    tuple of 11 floats
         Content flows Q_RC, Q_CE [m^3/s], their slopes dQ_RC/d(p_R - p_C),
         dQ_CE/d(p_C - p_E) (neglecting ds/dp, relative size 2 dp / beta), the volume
         flows Q_RC, Q_CE [m^3/s] whose products with the pressure drops are the heat rate,
-        and the semi-active orifice's part of the content flow Q_RC and of its slope.
+        the semi-active orifice's part of the content flow Q_RC and of its slope, and the
+        control valve's content flow Q_RE, its slope dQ_RE/d(p_R - p_E) and its volume flow.
     """
     q_piston, g_piston = passage_flow(p_r - p_c, T, NET_PISTON)
     q_ce, g_ce = passage_flow(p_c - p_e, T, NET_BASE)
     qsa, gsa = semi_active_flow(p_r - p_c, opening, P)
+    q_re, g_re = control_valve_flow(p_r - p_e, opening, P)
     q_rc = q_piston + qsa
     i_rc = inv_s_r if p_r >= p_c else inv_s_c
     i_ce = inv_s_c if p_c >= p_e else 1.0
-    return q_rc * i_rc, (g_piston + gsa) * i_rc, q_ce * i_ce, g_ce * i_ce, q_rc, q_ce, qsa * i_rc, gsa * i_rc
+    i_re = inv_s_r if p_r >= p_e else 1.0
+    return (q_rc * i_rc, (g_piston + gsa) * i_rc, q_ce * i_ce, g_ce * i_ce, q_rc, q_ce, qsa * i_rc, gsa * i_rc,
+            q_re * i_re, g_re * i_re, q_re)
 
 
 @hot
@@ -695,24 +743,24 @@ def _residual(S, P, T, nur, nuc, nur0, nuc0, vr, vc, h, opening, inv_vr, inv_vc,
     # 1 / s(p) = nu / V off the vapour floor (the equation of state solved); on it s(p_vap)
     inv_s_r = nur * inv_vr if pr > P[P_PVAP] else P[P_INV_S_VAP]
     inv_s_c = nuc * inv_vc if pc > P[P_PVAP] else P[P_INV_S_VAP]
-    qrc, grc, qce, gce, vrc, vce, qsa, gsa = network_flows(pr, pc, pe, opening, P, T, inv_s_r, inv_s_c)
-    rr = nur - nur0 + h * qrc
+    qrc, grc, qce, gce, vrc, vce, qsa, gsa, qre, gre, vre = network_flows(pr, pc, pe, opening, P, T, inv_s_r, inv_s_c)
+    rr = nur - nur0 + h * (qrc + qre)
     rc = nuc - nuc0 - h * qrc + h * qce
     # the heat rate uses volume flows; the linearised starts take the content flows and the
     # semi-active orifice's part of them (its opening can change from stage to stage)
-    return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce, qrc, qce, qsa, gsa
+    return rr, rc, pr, dpr, pc, dpc, pe, dpe, vrc, grc, vce, gce, qrc, qce, qsa, gsa, qre, gre, vre
 
 
 @hot
-def _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe):
+def _newton_update(rr, rc, h, grc, gce, gre, dpr, dpc, dpe):
     """Newton's update of the contents of R and C from a stage's residuals ``rr``, ``rc``.
 
-    The Jacobian of ``nu - nu0 + h Q_out(nu)``: the flows' slopes ``grc``, ``gce`` against
-    their pressure drops times the pressures' slopes ``dpr``, ``dpc`` against the contents
-    (``dpe`` the reserve's against its oil, which is the fill minus both).
+    The Jacobian of ``nu - nu0 + h Q_out(nu)``: the flows' slopes ``grc``, ``gce``, ``gre``
+    against their pressure drops times the pressures' slopes ``dpr``, ``dpc`` against the
+    contents (``dpe`` the reserve's against its oil, which is the fill minus both).
     """
-    j11 = 1.0 + h * grc * dpr
-    j12 = -h * grc * dpc
+    j11 = 1.0 + h * grc * dpr + h * gre * (dpr + dpe)
+    j12 = -h * grc * dpc + h * gre * dpe
     j21 = -h * grc * dpr + h * gce * dpe
     j22 = 1.0 + h * grc * dpc + h * gce * (dpc + dpe)
     det = j11 * j22 - j12 * j21
@@ -760,11 +808,19 @@ def _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, pr, pc, opening
         qrc = S[M_QRC] - S[M_QSA] + grc * ddp + qsa * inv_s
         grc += gsa * inv_s
     qce = S[M_QCE] + gce * ((pc - pe) - (S[M_PC] - S[M_PE]))
-    rr = nur - base_r + h * qrc
+    gre = S[M_GRE]
+    if opening == S[M_OPENING]:
+        qre = S[M_QRE] + gre * ((pr - pe) - (S[M_PR] - S[M_PE]))
+    else:  # the control valve exactly, at this stage's opening (a content flow, as above)
+        qre, gre = control_valve_flow(pr - pe, opening, P)
+        inv_s = nur * inv_vr if pr >= pe else 1.0
+        qre *= inv_s
+        gre *= inv_s
+    rr = nur - base_r + h * (qrc + qre)
     rc = nuc - base_c - h * qrc + h * qce
     dpr = oil_stiffness(nur, vr, pr, P)  # at the known pressures
     dpc = oil_stiffness(nuc, vc, pc, P)
-    d_r, d_c = _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe)
+    d_r, d_c = _newton_update(rr, rc, h, grc, gce, gre, dpr, dpc, dpe)
     # admissible, with gas left, and still off the vapour floor (where the slopes hold)
     if (math.isfinite(d_r) and math.isfinite(d_c) and nur + d_r > 0.0 and nuc + d_c > 0.0
             and P[P_NUTOT] - nur - nuc - d_r - d_c > 0.0 and vg + d_r + d_c > 0.0
@@ -800,7 +856,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     -------
     tuple
         ok, nu_R, nu_C, p_R, p_C, p_E, void_R, void_C, gas volume, volume flows Q_RC, Q_CE,
-        flow evaluations.
+        Q_RE, flow evaluations.
     """
     vr = P[P_VR0] - P[P_AR] * x
     vc = P[P_VC0] + P[P_AP] * x
@@ -818,7 +874,7 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     elif S[S_MODEL] > 0.0 and start_pr > 2.0 * P[P_PVAP] and start_pc > 2.0 * P[P_PVAP]:
         # away from the vapour floor, where the pressures are smooth in the contents
         nur, nuc, dpr_known, dpc_known = _linearised_start(S, P, nur, nuc, base_r, base_c, vr, vc, h, start_pr, start_pc, opening, inv_vr, inv_vc)
-    fail = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
+    fail = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     # the start, each Newton step and each of its line-search trials are evaluated at one
     # place in the loop: one inlined copy of the network instead of two, a third less code
     # per stage (measured: 3 % off a dynamic step)
@@ -834,7 +890,8 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     while True:
         accept = False
         if nur_t > 0.0 and nuc_t > 0.0 and P[P_NUTOT] - nur_t - nuc_t > 0.0:
-            rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, cqsa_t, cgsa_t = _residual(
+            (rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t, qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, cqsa_t,
+             cgsa_t, cqre_t, gre_t, qre_t) = _residual(
                 S, P, T, nur_t, nuc_t, base_r, base_c, vr, vc, h, opening, inv_vr, inv_vc, dpr_known, dpc_known)
             evaluations += 1
             merit_t = (rr_t * scale_r) ** 2 + (rc_t * scale_c) ** 2
@@ -857,11 +914,12 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
         nur, nuc = nur_t, nuc_t
         rr, rc, pr, dpr, pc, dpc, pe, dpe = rr_t, rc_t, pr_t, dpr_t, pc_t, dpc_t, pe_t, dpe_t
         qrc, grc, qce, gce, cqrc, cqce, cqsa, cgsa = qrc_t, grc_t, qce_t, gce_t, cqrc_t, cqce_t, cqsa_t, cgsa_t
+        cqre, gre, qre = cqre_t, gre_t, qre_t
         merit = merit_t
         if updates == _MAX_NEWTON:
             return fail
         updates += 1
-        d_r, d_c = _newton_update(rr, rc, h, grc, gce, dpr, dpc, dpe)
+        d_r, d_c = _newton_update(rr, rc, h, grc, gce, gre, dpr, dpc, dpe)
         if not (math.isfinite(d_r) and math.isfinite(d_c)):
             return fail
         if abs(d_r) * dpr <= _TOL_P and abs(d_c) * dpc <= _TOL_P and abs(d_r + d_c) * dpe <= _TOL_P:
@@ -886,6 +944,8 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     S[M_QSA] = cqsa
     S[M_GSA] = cgsa
     S[M_OPENING] = opening
+    S[M_QRE] = cqre
+    S[M_GRE] = gre
     # the pressures after the last update (below _TOL_P in pressure terms): its linear
     # continuation, off by (update)^2 / p, under 25 Pa even at twice the vapour pressure and
     # ~0.1 Pa at working pressures; at or near the vapour floor (a void can open or close)
@@ -894,11 +954,12 @@ def _stage(S, P, T, x, h, base_r, base_c, start_r, start_c, start_pr, start_pc, 
     pc_end = pc + dpc * d_c
     if dpr > 0.0 and dpc > 0.0 and pr_end > 2.0 * P[P_PVAP] and pc_end > 2.0 * P[P_PVAP]:
         reserve = P[P_NUTOT] - nur - nuc
-        return True, nur, nuc, pr_end, pc_end, pe - dpe * (d_r + d_c), 0.0, 0.0, P[P_VE] - reserve, qrc, qce, evaluations
+        return (True, nur, nuc, pr_end, pc_end, pe - dpe * (d_r + d_c), 0.0, 0.0, P[P_VE] - reserve, qrc, qce, qre,
+                evaluations)
     pr, dpr, void_r = oil_pressure(nur, vr, P)
     pc, dpc, void_c = oil_pressure(nuc, vc, P)
     pe, dpe, vg = gas_pressure(P[P_NUTOT] - nur - nuc, P)
-    return True, nur, nuc, pr, pc, pe, void_r, void_c, vg, qrc, qce, evaluations
+    return True, nur, nuc, pr, pc, pe, void_r, void_c, vg, qrc, qce, qre, evaluations
 
 
 @hot
@@ -951,17 +1012,17 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
     start_c = _predict_content(nuc_n, 0.0, pc_n, 0.0, S[O_VOIDC], vc_mid, P)
     start_pr = pr_n if S[O_VOIDR] == 0.0 else 0.0  # 0: not known, the chamber holds a void
     start_pc = pc_n if S[O_VOIDC] == 0.0 else 0.0
-    nur_b = nuc_b = pr_b = pc_b = pe_b = void_rb = void_cb = qrc_b = qce_b = 0.0
-    nur_a = nuc_a = pr_a = pc_a = pe_a = void_ra = void_ca = qrc_a = qce_a = 0.0
+    nur_b = nuc_b = pr_b = pc_b = pe_b = void_rb = void_cb = qrc_b = qce_b = qre_b = 0.0
+    nur_a = nuc_a = pr_a = pc_a = pe_a = void_ra = void_ca = qrc_a = qce_a = qre_a = 0.0
     ev_b = ev_a = 0
     for which in range(3):
-        ok, nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, _g, qrc_s, qce_s, ev_s = _stage(
+        ok, nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, _g, qrc_s, qce_s, qre_s, ev_s = _stage(
             S, P, T, x_s, h_s, base_r, base_c, start_r, start_c, start_pr, start_pc, opening_s)
         if not ok:
             return False
         if which == 0:
-            nur_b, nuc_b, pr_b, pc_b, pe_b, void_rb, void_cb, qrc_b, qce_b, ev_b = (
-                nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, qrc_s, qce_s, ev_s)
+            nur_b, nuc_b, pr_b, pc_b, pe_b, void_rb, void_cb, qrc_b, qce_b, qre_b, ev_b = (
+                nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, qrc_s, qce_s, qre_s, ev_s)
             # A, one step of h: from the pressures continued linearly through n and B
             x_s = x_end
             h_s = h
@@ -971,8 +1032,8 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
             start_pr = 2.0 * pr_b - pr_n if S[O_VOIDR] == 0.0 and void_rb == 0.0 else 0.0
             start_pc = 2.0 * pc_b - pc_n if S[O_VOIDC] == 0.0 and void_cb == 0.0 else 0.0
         elif which == 1:
-            nur_a, nuc_a, pr_a, pc_a, pe_a, void_ra, void_ca, qrc_a, qce_a, ev_a = (
-                nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, qrc_s, qce_s, ev_s)
+            nur_a, nuc_a, pr_a, pc_a, pe_a, void_ra, void_ca, qrc_a, qce_a, qre_a, ev_a = (
+                nur_s, nuc_s, pr_s, pc_s, pe_s, void_rs, void_cs, qrc_s, qce_s, qre_s, ev_s)
             # C, the second half step, at A's end: from A's solution, which differs from
             # its own by the O(h^2) correction
             h_s = 0.5 * h
@@ -982,12 +1043,12 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
             start_c = nuc_a
             start_pr = pr_a if void_ra == 0.0 else 0.0
             start_pc = pc_a if void_ca == 0.0 else 0.0
-    nur_c, nuc_c, pr_c, pc_c, pe_c, qrc_c, qce_c, ev_c = nur_s, nuc_s, pr_s, pc_s, pe_s, qrc_s, qce_s, ev_s
+    nur_c, nuc_c, pr_c, pc_c, pe_c, qrc_c, qce_c, qre_c, ev_c = nur_s, nuc_s, pr_s, pc_s, pe_s, qrc_s, qce_s, qre_s, ev_s
     friction_b = friction_force(v_mid, P)
-    power_b = qrc_b * (pr_b - pc_b) + qce_b * (pc_b - pe_b) + friction_b * v_mid
+    power_b = qrc_b * (pr_b - pc_b) + qce_b * (pc_b - pe_b) + qre_b * (pr_b - pe_b) + friction_b * v_mid
     friction_a = friction_force(v_end, P)
-    power_a = qrc_a * (pr_a - pc_a) + qce_a * (pc_a - pe_a) + friction_a * v_end
-    power_c = qrc_c * (pr_c - pc_c) + qce_c * (pc_c - pe_c) + friction_a * v_end
+    power_a = qrc_a * (pr_a - pc_a) + qce_a * (pc_a - pe_a) + qre_a * (pr_a - pe_a) + friction_a * v_end
+    power_c = qrc_c * (pr_c - pc_c) + qce_c * (pc_c - pe_c) + qre_c * (pr_c - pe_c) + friction_a * v_end
     nur = 2.0 * nur_c - nur_a
     nuc = 2.0 * nuc_c - nuc_a
     if nur <= 0.0 or nuc <= 0.0 or P[P_NUTOT] - nur - nuc <= 0.0:
@@ -1119,6 +1180,8 @@ def _balance(which, p, target, p_vap, opening, T, P, S):
     * which 1, base, p = p_C - p_E: ``target - Q_CE(p)``
     * which 2, R cavitating at ``p_vap``, p = p_C (``p_E`` in ``S[O_PE]``):
       ``Q_RC(p_vap - p) - Q_CE(p - p_E) - target``
+    * which 3, R's outflows with a control valve, p = p_R - p_C (``p_C`` in ``S[O_PC]``,
+      ``p_E`` in ``S[O_PE]``): ``target - Q_RC(p) - Q_RE(p + p_C - p_E)``
     """
     if which == 0:
         q, g = _branch(0, p, opening, T, P)
@@ -1126,6 +1189,10 @@ def _balance(which, p, target, p_vap, opening, T, P, S):
     if which == 1:
         q, g = _branch(1, p, opening, T, P)
         return target - q, -g
+    if which == 3:
+        q1, g1 = _branch(0, p, opening, T, P)
+        q2, g2 = control_valve_flow(p + S[O_PC] - S[O_PE], opening, P)
+        return target - q1 - q2, -(g1 + g2)
     q1, g1 = _branch(0, p_vap - p, opening, T, P)
     q2, g2 = _branch(1, p - S[O_PE], opening, T, P)
     return q1 - q2 - target, -(g1 + g2)
@@ -1185,6 +1252,72 @@ def _solve_balance(which, target, p_vap, opening, T, P, S, lower, slot):
 
 
 @kernel
+def _control_valve_balance(pc, target_r, target_sum, p_vap, opening, T, P, S):
+    """With a control valve: ``p_R`` from R's balance at ``p_C`` (which 3 of :func:`_balance`;
+    no lower than ``p_vap``), and the residual of the reserve's balance
+    ``target_sum - Q_CE(p_C - p_E) - Q_RE(p_R - p_E)``, which decreases with ``p_C``
+    (a higher ``p_C`` raises ``p_R`` too, so both outflows grow). NaN if R's balance fails.
+    """
+    S[O_PC] = pc
+    pr = pc + _solve_balance(3, target_r, p_vap, opening, T, P, S, p_vap - pc, 1)
+    if not math.isfinite(pr):
+        return math.nan, math.nan
+    pe = S[O_PE]
+    return target_sum - passage_flow(pc - pe, T, NET_BASE)[0] - control_valve_flow(pr - pe, opening, P)[0], pr
+
+
+@kernel
+def _control_valve_pressures(target_r, target_sum, p_vap, opening, T, P, S):
+    """``p_R``, ``p_C`` of the quasi-static balances with a control valve R -> E.
+
+    The two balances are coupled through ``p_R`` and ``p_C``; R's is solved inside the
+    reserve's (:func:`_control_valve_balance`), whose residual decreases with ``p_C``, by
+    the Illinois variant of regula falsi on a bracket grown from the last solution
+    (``S[S_QS_GUESS + 2]``). A residual already negative at ``p_vap`` means C cannot be
+    filled: it holds ``p_vap`` (cavitation, without memory in this fidelity).
+    """
+    r_lo, pr_lo = _control_valve_balance(p_vap, target_r, target_sum, p_vap, opening, T, P, S)
+    if not r_lo > 0.0:
+        return pr_lo, p_vap
+    lo = p_vap
+    hi = max(S[S_QS_GUESS + 2], p_vap) + 1e4
+    r_hi, pr_hi = _control_valve_balance(hi, target_r, target_sum, p_vap, opening, T, P, S)
+    width = 1e5
+    while r_hi > 0.0:  # widen upward until the residual changes sign
+        lo, r_lo = hi, r_hi
+        hi += width
+        width *= 4.0
+        if hi > 1e10:  # 10 GPa: the network cannot pass this flow
+            return math.nan, math.nan
+        r_hi, pr_hi = _control_valve_balance(hi, target_r, target_sum, p_vap, opening, T, P, S)
+    if not r_hi == r_hi:
+        return math.nan, math.nan
+    pc, pr = hi, pr_hi
+    side = 0
+    scale = abs(target_sum) + 1e-12
+    for _ in range(200):
+        pc = (lo * r_hi - hi * r_lo) / (r_hi - r_lo)
+        r, pr = _control_valve_balance(pc, target_r, target_sum, p_vap, opening, T, P, S)
+        if not r == r:
+            return math.nan, math.nan
+        if abs(r) <= 1e-11 * scale or hi - lo <= 1e-9 * (abs(pc) + 1.0):
+            break
+        if r > 0.0:
+            lo, r_lo = pc, r
+            if side == 1:  # the same end kept twice: halve the other's weight (Illinois)
+                r_hi *= 0.5
+            side = 1
+        else:
+            hi, r_hi = pc, r
+            if side == -1:
+                r_lo *= 0.5
+            side = -1
+    S[S_QS_GUESS + 2] = pc
+    S[O_PC] = pc
+    return pr, pc
+
+
+@kernel
 def quasi_static_step(S, P, T, x1, v1, dt, command):
     """Quasi-static damper: incompressible oil, algebraic flow balance at (x1, v1).
 
@@ -1192,6 +1325,9 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
     must pass ``Q_CE = -A_rod v`` (fixes ``p_C``) and the piston ``Q_RC = (A_p - A_rod) v``
     (fixes ``p_R``). A chamber whose pressure would fall below the vapour pressure is held
     there (R cavitating in compression: C's balance is then solved with ``p_R = p_vap``).
+    With a control valve R -> E the balances are R's, ``Q_RC + Q_RE = (A_p - A_rod) v``,
+    and the reserve's, ``Q_CE + Q_RE = -A_rod v``, solved together
+    (:func:`_control_valve_pressures`).
     There is no void memory: the force recovers as soon as the motion reverses.
     Dissipated energy is integrated with the trapezoidal rule over host steps.
     """
@@ -1203,22 +1339,27 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
     pe = P[P_PG0] * math.exp(P[P_NPOLY] * math.log(P[P_VG0] / vg))
     S[O_PE] = pe
     p_vap = P[P_PVAP]
-    pc = pe + _solve_balance(1, -P[P_AROD] * v1, p_vap, u, T, P, S, -math.inf, 0)
-    if not math.isfinite(pc):
-        return math.nan
-    pc = max(pc, p_vap)
-    pr = pc + _solve_balance(0, P[P_AR] * v1, p_vap, u, T, P, S, -math.inf, 1)
-    if not math.isfinite(pr):
-        return math.nan
-    if pr < p_vap:
-        pr = p_vap
-        # C's outflow A_p |v| splits into the piston (to the cavitating R) and the base
-        pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap, 2)
+    if P[P_CV_ON] != 0.0:
+        pr, pc = _control_valve_pressures(P[P_AR] * v1, -P[P_AROD] * v1, p_vap, u, T, P, S)
+        if not (math.isfinite(pr) and math.isfinite(pc)):
+            return math.nan
+    else:
+        pc = pe + _solve_balance(1, -P[P_AROD] * v1, p_vap, u, T, P, S, -math.inf, 0)
         if not math.isfinite(pc):
             return math.nan
-    qrc, grc, qce, gce, vrc, vce, _qsa, _gsa = network_flows_at(pr, pc, pe, u, P, T)
+        pc = max(pc, p_vap)
+        pr = pc + _solve_balance(0, P[P_AR] * v1, p_vap, u, T, P, S, -math.inf, 1)
+        if not math.isfinite(pr):
+            return math.nan
+        if pr < p_vap:
+            pr = p_vap
+            # C's outflow A_p |v| splits into the piston (to the cavitating R) and the base
+            pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap, 2)
+            if not math.isfinite(pc):
+                return math.nan
+    qrc, grc, qce, gce, vrc, vce, _qsa, _gsa, _qre, _gre, vre = network_flows_at(pr, pc, pe, u, P, T)
     force, friction = rod_force(pr, pc, v1, P)
-    power = vrc * (pr - pc) + vce * (pc - pe) + friction * v1
+    power = vrc * (pr - pc) + vce * (pc - pe) + vre * (pr - pe) + friction * v1
     S[S_EDISS] += 0.5 * dt * (power + S[O_POWER])
     S[S_X] = x1
     S[S_V] = v1

@@ -328,6 +328,31 @@ def _derive_oil_constants(P: np.ndarray) -> None:
     P[k.P_INV_S_VAP] = 1.0 / P[k.P_S_VAP]
 
 
+def _pack_control_valve(params: DamperParameters, P: np.ndarray) -> None:
+    """The proportional control valve's entries ``P_CV_*`` (left 0 without one)."""
+    cv = params.control_valve
+    if cv is None:
+        return
+    oil = params.oil
+    P[k.P_CV_ON] = 1.0
+    P[k.P_CV_INV_B2] = cv.hard_bleed_area**-2
+    P[k.P_CV_INV_B2_SLOPE] = cv.soft_bleed_area**-2 - cv.hard_bleed_area**-2
+    # the transition pressure at the softest bleed, which grows like 1 / area as it closes
+    dpt = _transition_pressure(oil, cv.discharge_coefficient, math.sqrt(4.0 * cv.soft_bleed_area / math.pi),
+                               f"parameters '{params.name}': control_valve", cv.soft_bleed_area / cv.hard_bleed_area)
+    P[k.P_CV_DPT_AREA] = dpt * cv.soft_bleed_area
+    P[k.P_CV_DP0] = cv.hard_pressure
+    P[k.P_CV_DP0_SLOPE] = cv.soft_pressure - cv.hard_pressure
+    P[k.P_CV_INV_A2] = cv.hard_area**-2
+    P[k.P_CV_INV_A2_SLOPE] = cv.soft_area**-2 - cv.hard_area**-2
+    P[k.P_CV_OPENING] = cv.opening_pressure
+    P[k.P_CV_CD_SQRT] = cv.discharge_coefficient * math.sqrt(2.0 / oil.density)
+    if not np.isfinite(P[k.P_CV:k.P_SIZE]).all():
+        raise ParameterError(f"parameters '{params.name}': control_valve: an area is outside what double precision "
+                             f"can evaluate (hard_area = {cv.hard_area!r}, soft_area = {cv.soft_area!r}, "
+                             f"hard_bleed_area = {cv.hard_bleed_area!r}, soft_bleed_area = {cv.soft_bleed_area!r} m^2)")
+
+
 def pack_parameters(params: DamperParameters) -> np.ndarray:
     """Flatten a parameter set into the float64 array the compiled kernels read."""
     geo = chamber_geometry(params)
@@ -358,6 +383,7 @@ def pack_parameters(params: DamperParameters) -> np.ndarray:
     else:
         P[k.P_SA_DPT] = 1.0
     P[k.P_SA_TAU] = sa.time_constant
+    _pack_control_valve(params, P)
     # the oil fill: every chamber at the charge pressure at mid-stroke
     s0 = k.specific_volume(gas.charge_pressure, P)
     P[k.P_NUTOT] = (geo["rebound_volume"] + geo["compression_volume"]) / s0 + geo["reserve_volume"] - gas.volume
@@ -583,7 +609,7 @@ class _Hydraulic(Damper):
 
         ``rebound`` R->C, ``bypass`` C->R, ``compression`` C->E, ``intake`` E->C (each the
         whole passage), ``*_valve`` and ``*_orifices`` its valve and disc-orifice parts,
-        ``semi_active`` R->C.
+        ``semi_active`` R->C, ``control_valve`` R->E (0 without one).
         """
         S, P = self._S, self._P
         pr, pc, pe = S[k.O_PR], S[k.O_PC], S[k.O_PE]
@@ -596,6 +622,7 @@ class _Hydraulic(Damper):
             out[f"{name}_valve"] = disc_valve_flow(y, *P[o + k.DP0:o + k.CD_SQRT + 1])[0]
             out[f"{name}_orifices"] = orifice_flow(y, P[o + k.K_BLEED], P[o + k.DPT_BLEED])[0]
         out["semi_active"] = float(k.semi_active_flow(pr - pc, S[k.S_U], P)[0])
+        out["control_valve"] = float(k.control_valve_flow(pr - pe, S[k.S_U], P)[0])
         return out
 
     @property

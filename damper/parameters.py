@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import types
 import typing
 from dataclasses import dataclass, field
 from importlib import resources
@@ -43,6 +44,7 @@ __all__ = [
     "Geometry",
     "Oil",
     "OVERTRAVEL",
+    "ControlValve",
     "ParameterError",
     "PassageHoles",
     "build_parameters",
@@ -218,11 +220,48 @@ class Friction:
 
 @dataclass(frozen=True)
 class SemiActiveValve:
-    """Adjustable bypass orifice between R and C; opening = command in [0, 1] with a lag."""
+    """The command's actuator, and an adjustable bypass orifice between R and C.
 
-    max_area: float = _q("m^2", "nonnegative", "orifice area at command 1 (0: passive only)")
+    The command in [0, 1] (0 hardest, 1 softest) reaches the valves through a first-order
+    lag (the solenoid and, for a :class:`ControlValve`, its pilot stage); the bypass orifice
+    opens in proportion to the lagged command.
+    """
+
+    max_area: float = _q("m^2", "nonnegative", "bypass orifice area at command 1 (0: no bypass)")
     discharge_coefficient: float = _q("1", "coefficient", "C_d of the bypass orifice")
-    time_constant: float = _q("s", "positive", "first-order lag of the opening")
+    time_constant: float = _q("s", "positive", "first-order lag of the command (solenoid and valve)")
+
+
+@dataclass(frozen=True)
+class ControlValve:
+    """Proportional (pilot-operated) damping valve from R to the reserve E, CDC / CVSA type.
+
+    The oil leaves the rebound chamber through an intermediate tube to this valve and into the
+    reserve, in both strokes ("uniflow": the piston passes compression flow C -> R, the rod's
+    volume goes on to the valve). Its main stage is law (2), a preloaded disc with a port area
+    volume goes on to the valve). The pilot stage sets the main stage's blow-off pressure
+    ``dp_0`` and its opening ``A`` from the lagged command ``u``; above blow-off the main
+    stage is an orifice (law (1)) on the pressure in excess of it,
+    ``dp = dp_0(u) + rho Q^2 / (2 (C_d A(u))^2)`` (Savaresi et al. 2010, ch. 2), with
+
+    .. math:: \\Delta p_0(u) = (1 - u) \\Delta p_{0,hard} + u \\Delta p_{0,soft}, \\qquad
+              A(u)^{-2} = (1 - u) A_{hard}^{-2} + u A_{soft}^{-2}
+
+    so that the characteristic at ``u`` is the blend of the hard and soft ones at equal flow
+    (the pilot pressure follows the solenoid current). The excess is regularised over
+    ``opening_pressure`` (the main stage opens over that rise: the law (1) regularisation with
+    it as the transition pressure). In parallel, the bleed (law (1)) that sets the low-speed
+    damping, its area ``A_b(u)`` blended in the same way (the pilot's own passage).
+    """
+
+    hard_pressure: float = _q("Pa", "nonnegative", "blow-off pressure drop at command 0 (hardest)")
+    soft_pressure: float = _q("Pa", "nonnegative", "blow-off pressure drop at command 1 (softest)")
+    hard_area: float = _q("m^2", "positive", "main-stage opening at command 0")
+    soft_area: float = _q("m^2", "positive", "main-stage opening at command 1")
+    opening_pressure: float = _q("Pa", "positive", "pressure rise above blow-off over which the main stage opens")
+    hard_bleed_area: float = _q("m^2", "positive", "bleed orifice area at command 0")
+    soft_bleed_area: float = _q("m^2", "positive", "bleed orifice area at command 1")
+    discharge_coefficient: float = _q("1", "coefficient", "C_d of the bleed and the main stage")
 
 
 @dataclass(frozen=True)
@@ -236,6 +275,9 @@ class DamperParameters:
     base: BaseValve
     friction: Friction
     semi_active: SemiActiveValve
+    control_valve: ControlValve | None = None
+    """The proportional valve R -> E of a semi-active (CDC) damper; None: the passive
+    topology of Hou et al. (2011)."""
     name: str = "custom"
 
     def replace(self, **changes: float) -> "DamperParameters":
@@ -257,7 +299,7 @@ def replace_dotted(params: Any, changes: dict[str, Any], what: str) -> dict[str,
     ParameterError
         For a field name that does not exist (``what`` names the kind of parameters).
     """
-    data = dataclasses.asdict(params)
+    data = to_dict(params)
     for dotted, value in changes.items():
         node = data
         *parents, leaf = dotted.split(".")
@@ -276,8 +318,9 @@ def replace_dotted(params: Any, changes: dict[str, Any], what: str) -> dict[str,
 
 
 def to_dict(params: Any) -> dict[str, Any]:
-    """Nested plain dict of a parameter dataclass (TOML-ready)."""
-    return dataclasses.asdict(params)
+    """Nested plain dict of a parameter dataclass (TOML-ready: absent optional sections are
+    left out)."""
+    return {key: value for key, value in dataclasses.asdict(params).items() if value is not None}
 
 
 def quantity(unit: str, rule: str, doc: str) -> Any:
@@ -326,7 +369,7 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
                 problems.append(f"{where}: missing")
             continue
         value = data[f.name]
-        sub = hints[f.name]
+        sub = _section_type(hints[f.name])
         if dataclasses.is_dataclass(sub):
             kwargs[f.name] = _build(sub, value, where, problems)
             continue
@@ -369,6 +412,32 @@ def _build(cls: type, data: Any, path: str, problems: list[str]) -> Any:
         return None
 
 
+
+
+def _section_type(hint: Any) -> Any:
+    """The dataclass of an optional section (``X | None``), or the hint itself."""
+    if isinstance(hint, types.UnionType):
+        parts = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(parts) == 1:
+            return parts[0]
+    return hint
+
+
+def _control_valve_problems(p: DamperParameters) -> list[str]:
+    """The soft setting must be softer than the hard one, in pressure and in area."""
+    cv = p.control_valve
+    out = []
+    if cv is None:
+        return out
+    if not cv.soft_pressure < cv.hard_pressure:
+        out.append(f"control_valve.soft_pressure = {cv.soft_pressure!r}: must be < control_valve.hard_pressure = "
+                   f"{cv.hard_pressure!r} [Pa] (command 1 is the softest setting)")
+    for key in ("area", "bleed_area"):
+        soft, hard = getattr(cv, f"soft_{key}"), getattr(cv, f"hard_{key}")
+        if not soft > hard:
+            out.append(f"control_valve.soft_{key} = {soft!r}: must be > control_valve.hard_{key} = {hard!r} [m^2] "
+                       "(command 1 is the softest setting)")
+    return out
 
 
 def _geometry_problems(p: DamperParameters) -> list[str]:
@@ -446,7 +515,7 @@ def from_dict(data: Any, source: str = "<dict>") -> DamperParameters:
     problems: list[str] = []
     params = _build(DamperParameters, data, "", problems)
     if params is not None and not problems:
-        problems.extend(_geometry_problems(params))
+        problems.extend(_geometry_problems(params) + _control_valve_problems(params))
     if problems:
         raise ParameterError(_message(source, problems))
     return params

@@ -78,7 +78,7 @@ from gymnasium import spaces
 from numba import njit
 
 from damper import make_damper
-from damper.parameters import DamperParameters
+from damper.parameters import DamperParameters, preset
 
 from .metrics import WeightingFilter, ride_summary
 from .roads import EVENTS, ISO8608_CLASSES, RoadProfile, default_event, event_road, iso8608_road
@@ -147,6 +147,15 @@ def _rewards(log, stop, taken, mask, sos, states, geometry, out):
             out[c, 0] = comfort
             out[c, 1] = holding
             out[c, 2] = travel
+
+
+SEMI_ACTIVE_PRESET = "passenger_car"
+"""The damper preset the semi-active env and the controller studies use by default."""
+
+
+def default_damper_params() -> DamperParameters:
+    """The default damper of semi-active control: :data:`SEMI_ACTIVE_PRESET`."""
+    return preset(SEMI_ACTIVE_PRESET)
 
 
 def _number(name: str, value: Any, *, low: float | None = None, positive: bool = False) -> float:
@@ -331,6 +340,8 @@ class QuarterCarSemiActiveEnv(gym.Env):
         if not isinstance(base, VehicleParameters):
             raise ValueError(f"QuarterCarSemiActive: vehicle must be envs.VehicleParameters, got {type(base).__name__}")
         self.vehicle = base.replace(**{"simulation.timestep": 1.0 / self.physics_rate})
+        if damper_params is None and damper != "linear":
+            damper_params = default_damper_params()
         self.car = QuarterCar(self.vehicle, make_damper(damper, damper_params))
         s = self.vehicle.suspension
         self._compression_start = self.travel_margin * s.compression_travel

@@ -31,6 +31,22 @@ def _float_list(unit: str):
     return parse
 
 
+def _command_list(text: str) -> list[float]:
+    """Valve commands, each in [0, 1] (0 hardest, 1 softest), none repeated."""
+    try:
+        values = [float(s) for s in text.replace(",", " ").split()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a list of numbers in [0, 1]") from None
+    if not values:
+        raise argparse.ArgumentTypeError("empty list of commands")
+    bad = [v for v in values if not 0.0 <= v <= 1.0]
+    if bad:
+        raise argparse.ArgumentTypeError(f"{bad[0]!r} must be in [0, 1] (0 hardest, 1 softest)")
+    if len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f"'{text}': a command is repeated")
+    return values
+
+
 def _positive(unit: str):
     def parse(text: str) -> float:
         try:
@@ -62,7 +78,8 @@ def _add_damper_options(parser: argparse.ArgumentParser) -> None:
     source.add_argument("--preset", default="passenger_car", choices=preset_names(),
                         help="shipped damper parameter set (default: %(default)s)")
     source.add_argument("--damper", type=Path, metavar="FILE.toml",
-                        help="damper parameter file in SI units (see damper/presets/passenger_car.toml)")
+                        help="damper parameter file in SI units (see damper/presets/passenger_car.toml), or the "
+                             f"name of a shipped preset ({', '.join(preset_names())})")
     group.add_argument("--fidelity", default="dynamic", choices=FIDELITIES,
                        help="dynamic: compressible oil, pressures as states (lag, hysteresis, cavitation); "
                             "quasi-static: incompressible oil, algebraic flow balance; "
@@ -70,9 +87,13 @@ def _add_damper_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _load_damper(args):
-    from damper import load_parameters, preset
+    from damper import load_parameters, preset, preset_names
 
-    return load_parameters(args.damper) if args.damper is not None else preset(args.preset)
+    if args.damper is None:
+        return preset(args.preset)
+    if not args.damper.exists() and str(args.damper) in preset_names():
+        return preset(str(args.damper))
+    return load_parameters(args.damper)
 
 
 def _dyno_parser(sub) -> None:
@@ -97,6 +118,9 @@ def _dyno_parser(sub) -> None:
     p.add_argument("--velocities", type=_float_list("m/s"), default=list(DEFAULT_VELOCITIES), metavar="M_S",
                    help="characteristic peak velocities [m/s], comma separated")
     p.add_argument("--no-characteristic", action="store_true", help="skip the characteristic test")
+    p.add_argument("--commands", type=_command_list, default=[0.0], metavar="U",
+                   help="valve commands in [0, 1] (0 hardest, 1 softest), each held over every test: "
+                        "e.g. 0,0.25,0.5,0.75,1 draws a semi-active damper's fan of characteristics")
     p.add_argument("--cycles", type=_cycles, default=3, help="cycles per test; the last is recorded")
     p.add_argument("--max-dt", type=_positive("s"), default=1e-3, metavar="S",
                    help="longest sample interval [s] (each cycle has at least 500 samples)")
@@ -154,7 +178,7 @@ def _run_dyno(args) -> int:
             frequencies=args.frequencies, characteristic_amplitude=1e-3 * args.characteristic_amplitude,
             velocities=[] if args.no_characteristic else args.velocities, cycles=args.cycles,
             max_dt=args.max_dt, linear_coefficients=(args.rebound_coefficient, args.compression_coefficient),
-            on_loop=writer.loop, on_point=writer.point,
+            commands=args.commands, on_loop=writer.loop, on_point=writer.point,
         )
     except KeyboardInterrupt:
         writer.finish(None, interrupted=True)
@@ -169,17 +193,18 @@ def _run_dyno(args) -> int:
     if result.rebound_knee_velocity is not None:
         print(f"valves open at: rebound {result.rebound_knee_velocity:.3f} m/s, "
               f"compression {result.compression_knee_velocity:.3f} m/s")
-    print(f"{'loop':>18} {'v_peak':>8} {'F_max':>8} {'F_min':>8} {'W_cycle':>8}")
-    print(f"{'mm / Hz':>18} {'m/s':>8} {'N':>8} {'N':>8} {'J':>8}")
+    print(f"{'command':>7} {'loop':>18} {'v_peak':>8} {'F_max':>8} {'F_min':>8} {'W_cycle':>8}")
+    print(f"{'':>7} {'mm / Hz':>18} {'m/s':>8} {'N':>8} {'N':>8} {'J':>8}")
     for lp in result.loops:
-        print(f"{1e3 * lp.amplitude:8.1f} / {lp.frequency:7.2f} {lp.peak_velocity:8.3f} {lp.max_force:8.0f} "
-              f"{lp.min_force:8.0f} {lp.loop_work:8.2f}")
+        print(f"{lp.command:7.2f} {1e3 * lp.amplitude:8.1f} / {lp.frequency:7.2f} {lp.peak_velocity:8.3f} "
+              f"{lp.max_force:8.0f} {lp.min_force:8.0f} {lp.loop_work:8.2f}")
     if result.characteristic:
         print(f"\ncharacteristic at +-{args.characteristic_amplitude:g} mm")
-        print(f"{'v_peak m/s':>10} {'rebound N':>10} {'compr. N':>10} {'ratio':>6}")
+        print(f"{'command':>7} {'v_peak m/s':>10} {'rebound N':>10} {'compr. N':>10} {'ratio':>6}")
         for c in result.characteristic:
             ratio = -c.rebound_force / c.compression_force if c.compression_force < 0 else float("nan")
-            print(f"{c.peak_velocity:10.2f} {c.rebound_force:10.0f} {c.compression_force:10.0f} {ratio:6.2f}")
+            print(f"{c.command:7.2f} {c.peak_velocity:10.2f} {c.rebound_force:10.0f} {c.compression_force:10.0f} "
+                  f"{ratio:6.2f}")
     print(f"\nwrote {len(files)} files to {args.out} in {elapsed:.1f} s")
     return 0
 

@@ -9,6 +9,9 @@ Two kinds of test, both with the stroke ``x(t) = A sin(2 pi f t)`` about mid-str
   ``2 pi f A`` takes each requested value; the peak rebound (maximum) and compression
   (minimum) force of the last cycle against peak velocity.
 
+Each test runs at every valve command given (held over the test; 0 hardest, 1 softest): the
+fan of characteristics of a semi-active damper.
+
 Forces are rod forces, tension (rebound) positive, gas force included.
 """
 
@@ -81,6 +84,7 @@ class DynoLoop:
     force: np.ndarray = field(repr=False)
     loop_work: float = 0.0
     dissipated_energy: float = 0.0
+    command: float = 0.0
 
     @property
     def max_force(self) -> float:
@@ -102,6 +106,7 @@ class CharacteristicPoint:
     amplitude: float  # m
     rebound_force: float  # N, maximum of the last cycle (> 0)
     compression_force: float  # N, minimum of the last cycle (< 0)
+    command: float = 0.0  # valve command held over the test (0 hardest, 1 softest)
 
 
 @dataclass(frozen=True)
@@ -145,14 +150,14 @@ class DynoResult:
             "rebound_knee_velocity_m_s": self.rebound_knee_velocity,
             "compression_knee_velocity_m_s": self.compression_knee_velocity,
             "loops": [
-                {"amplitude_mm": 1e3 * lp.amplitude, "frequency_Hz": lp.frequency,
+                {"command": lp.command, "amplitude_mm": 1e3 * lp.amplitude, "frequency_Hz": lp.frequency,
                  "peak_velocity_m_s": lp.peak_velocity, "max_force_N": lp.max_force,
                  "min_force_N": lp.min_force, "loop_work_J": lp.loop_work,
                  "dissipated_energy_J": lp.dissipated_energy}
                 for lp in self.loops
             ],
             "characteristic": [
-                {"peak_velocity_m_s": c.peak_velocity, "frequency_Hz": c.frequency,
+                {"command": c.command, "peak_velocity_m_s": c.peak_velocity, "frequency_Hz": c.frequency,
                  "amplitude_mm": 1e3 * c.amplitude, "rebound_force_N": c.rebound_force,
                  "compression_force_N": c.compression_force}
                 for c in self.characteristic
@@ -161,12 +166,13 @@ class DynoResult:
         }
 
 
-def _sine_test(model, amplitude: float, frequency: float, cycles: int, dt_max: float) -> DynoLoop:
-    """Run ``cycles`` cycles of ``x = A sin(w t)`` and keep the last one."""
+def _sine_test(model, amplitude: float, frequency: float, cycles: int, dt_max: float,
+               command: float = 0.0) -> DynoLoop:
+    """Run ``cycles`` cycles of ``x = A sin(w t)`` at a held valve command; keep the last one."""
     per_cycle = max(_SAMPLES_PER_CYCLE, int(math.ceil(1.0 / (frequency * dt_max))))
     dt = 1.0 / (frequency * per_cycle)
     omega = 2.0 * math.pi * frequency
-    model.reset(0.0, amplitude * omega)
+    model.reset(0.0, amplitude * omega, command)
     n = cycles * per_cycle
     t = dt * np.arange(1, n + 1)
     x = (amplitude * np.sin(omega * t)).tolist()
@@ -176,7 +182,7 @@ def _sine_test(model, amplitude: float, frequency: float, cycles: int, dt_max: f
     start = n - per_cycle - 1  # keep one sample before the last cycle for the closed loop
     energy_start = 0.0
     for i in range(n):
-        force[i] = step(x[i], v[i], dt)
+        force[i] = step(x[i], v[i], dt, command)
         if i == start:
             energy_start = model.dissipated_energy
     xs = np.asarray(x[start:])
@@ -185,7 +191,7 @@ def _sine_test(model, amplitude: float, frequency: float, cycles: int, dt_max: f
     return DynoLoop(
         amplitude=amplitude, frequency=frequency, peak_velocity=omega * amplitude,
         time=t[start:] - t[start], position=xs, velocity=np.asarray(v[start:]), force=fs,
-        loop_work=work, dissipated_energy=model.dissipated_energy - energy_start,
+        loop_work=work, dissipated_energy=model.dissipated_energy - energy_start, command=command,
     )
 
 
@@ -241,6 +247,24 @@ def _positive_list(name: str, values, allow_empty: bool = False) -> list[float]:
     return out
 
 
+def _command_list(values) -> list[float]:
+    """Valve commands: a non-empty sequence of distinct numbers in [0, 1]."""
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+        raise ValueError(f"commands = {values!r}: must be a sequence of numbers in [0, 1]")
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise ValueError(f"commands: {v!r} is not a number in [0, 1]")
+        if not 0.0 <= float(v) <= 1.0:
+            raise ValueError(f"commands: {v!r} must be in [0, 1] (0 hardest, 1 softest)")
+        out.append(float(v))
+    if not out:
+        raise ValueError("commands: give at least one value")
+    if len(set(out)) != len(out):
+        raise ValueError(f"commands = {out!r}: a command is repeated")
+    return out
+
+
 def run_dyno(
     params: DamperParameters | None = None,
     *,
@@ -252,6 +276,7 @@ def run_dyno(
     cycles: int = 3,
     max_dt: float = _MAX_DT,
     linear_coefficients: tuple[float, float] = (1500.0, 600.0),
+    commands: Sequence[float] = (0.0,),
     on_loop: Callable[[DynoLoop], None] | None = None,
     on_point: Callable[[CharacteristicPoint], None] | None = None,
 ) -> DynoResult:
@@ -277,6 +302,9 @@ def run_dyno(
         Longest sample interval [s]; each cycle has at least 500 samples.
     linear_coefficients : (float, float)
         Rebound and compression coefficients of the linear damper [N s/m].
+    commands : sequence of float
+        Valve commands in [0, 1] (0 hardest, 1 softest), each held over a whole test; every
+        test runs at each (default: 0, the passive damper's own characteristic).
     on_loop, on_point : callable, optional
         Called with each finished test (to write results as they come).
 
@@ -308,6 +336,7 @@ def run_dyno(
     cycles = int(cycles)
     if not (isinstance(max_dt, (int, float)) and math.isfinite(max_dt) and 1e-6 <= max_dt <= 0.01):
         raise ValueError(f"max_dt = {max_dt!r} s must be in [1e-6, 0.01] s")
+    commands = _command_list(commands)
     coefficients = _positive_list("linear_coefficients", linear_coefficients)
     if len(coefficients) != 2:
         raise ValueError(f"linear_coefficients = {linear_coefficients!r}: give (rebound, compression) [N s/m]")
@@ -323,21 +352,23 @@ def run_dyno(
         model = make_damper(fidelity, params)
         name = params.name
     loops = []
-    for a in amps:
-        for f in freqs:
-            loop = _sine_test(model, a, f, cycles, max_dt)
-            loops.append(loop)
-            if on_loop is not None:
-                on_loop(loop)
+    for u in commands:
+        for a in amps:
+            for f in freqs:
+                loop = _sine_test(model, a, f, cycles, max_dt, u)
+                loops.append(loop)
+                if on_loop is not None:
+                    on_loop(loop)
     points = []
-    for v in sorted(vels):
-        f = v / (2.0 * math.pi * characteristic_amplitude)
-        loop = _sine_test(model, characteristic_amplitude, f, cycles, max_dt)
-        point = CharacteristicPoint(peak_velocity=v, frequency=f, amplitude=characteristic_amplitude,
-                                    rebound_force=loop.max_force, compression_force=loop.min_force)
-        points.append(point)
-        if on_point is not None:
-            on_point(point)
+    for u in commands:
+        for v in sorted(vels):
+            f = v / (2.0 * math.pi * characteristic_amplitude)
+            loop = _sine_test(model, characteristic_amplitude, f, cycles, max_dt, u)
+            point = CharacteristicPoint(peak_velocity=v, frequency=f, amplitude=characteristic_amplitude,
+                                        rebound_force=loop.max_force, compression_force=loop.min_force, command=u)
+            points.append(point)
+            if on_point is not None:
+                on_point(point)
     model.reset()
     hydraulic = fidelity != "linear"
     return DynoResult(
@@ -347,6 +378,7 @@ def run_dyno(
         compression_knee_velocity=knee_velocity(params, "compression") if hydraulic else None,
         settings={"amplitudes_m": amps, "frequencies_Hz": freqs, "characteristic_amplitude_m":
                   characteristic_amplitude, "velocities_m_s": vels, "cycles": cycles, "max_dt_s": max_dt,
+                  "commands": commands,
                   **({"linear_coefficients_N_s_m": coefficients} if not hydraulic else {})},
     )
 
@@ -360,9 +392,11 @@ def plot_loops(result: DynoResult, kind: str = "velocity", ax=None):
 
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.5))
+    several = len({lp.command for lp in result.loops}) > 1
     for lp in result.loops:
         x = lp.velocity if kind == "velocity" else 1e3 * lp.position
-        ax.plot(x, lp.force, lw=1.2, label=f"{1e3 * lp.amplitude:g} mm, {lp.frequency:g} Hz")
+        label = f"{1e3 * lp.amplitude:g} mm, {lp.frequency:g} Hz" + (f", u = {lp.command:g}" if several else "")
+        ax.plot(x, lp.force, lw=1.2, label=label)
     ax.set_xlabel("stroke velocity [m/s]" if kind == "velocity" else "stroke position [mm]")
     ax.set_ylabel("rod force [N] (rebound +)")
     ax.axhline(0.0, color="0.6", lw=0.6)
@@ -375,14 +409,21 @@ def plot_loops(result: DynoResult, kind: str = "velocity", ax=None):
 
 
 def plot_characteristic(result: DynoResult, ax=None):
-    """Peak rebound and compression force against peak velocity; returns the axes."""
+    """Peak rebound and compression force against peak velocity, one pair of lines per valve
+    command (the fan of a semi-active damper); returns the axes."""
     import matplotlib.pyplot as plt
 
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.5))
-    v = np.array([c.peak_velocity for c in result.characteristic])
-    ax.plot(v, [c.rebound_force for c in result.characteristic], "o-", label="rebound (max)")
-    ax.plot(v, [-c.compression_force for c in result.characteristic], "s-", label="compression (|min|)")
+    commands = list(dict.fromkeys(c.command for c in result.characteristic))
+    for i, u in enumerate(commands):
+        points = [c for c in result.characteristic if c.command == u]
+        v = np.array([c.peak_velocity for c in points])
+        tag = f"u = {u:g}, " if len(commands) > 1 else ""
+        colour = plt.cm.viridis(i / max(len(commands) - 1, 1)) if len(commands) > 1 else None
+        ax.plot(v, [c.rebound_force for c in points], "o-", color=colour, ms=3, label=f"{tag}rebound (max)")
+        ax.plot(v, [-c.compression_force for c in points], "s--", color=colour, ms=3,
+                label=f"{tag}compression (|min|)")
     for knee, style in ((result.rebound_knee_velocity, "C0"), (result.compression_knee_velocity, "C1")):
         if knee is not None and math.isfinite(knee):
             ax.axvline(knee, color=style, ls=":", lw=1)
@@ -398,8 +439,9 @@ def plot_characteristic(result: DynoResult, ax=None):
 # ---- files ------------------------------------------------------------------------
 
 
-LOOP_COLUMNS = ["test", "amplitude_mm", "frequency_Hz", "time_s", "position_mm", "velocity_m_s", "force_N"]
-CHARACTERISTIC_COLUMNS = ["peak_velocity_m_s", "frequency_Hz", "amplitude_mm", "rebound_force_N",
+LOOP_COLUMNS = ["test", "command", "amplitude_mm", "frequency_Hz", "time_s", "position_mm", "velocity_m_s",
+                "force_N"]
+CHARACTERISTIC_COLUMNS = ["command", "peak_velocity_m_s", "frequency_Hz", "amplitude_mm", "rebound_force_N",
                           "compression_force_N"]
 
 
@@ -422,12 +464,14 @@ class DynoWriter:
     def loop(self, lp: DynoLoop) -> None:
         self._n += 1
         self._loops.rows(
-            (self._n, 1e3 * lp.amplitude, lp.frequency, f"{t:.6g}", f"{1e3 * x:.6g}", f"{v:.6g}", f"{f:.6g}")
+            (self._n, lp.command, 1e3 * lp.amplitude, lp.frequency, f"{t:.6g}", f"{1e3 * x:.6g}", f"{v:.6g}",
+             f"{f:.6g}")
             for t, x, v, f in zip(lp.time, lp.position, lp.velocity, lp.force)
         )
 
     def point(self, c: CharacteristicPoint) -> None:
-        self._points.rows([(c.peak_velocity, c.frequency, 1e3 * c.amplitude, c.rebound_force, c.compression_force)])
+        self._points.rows([(c.command, c.peak_velocity, c.frequency, 1e3 * c.amplitude, c.rebound_force,
+                            c.compression_force)])
 
     def close(self) -> None:
         self._loops.close()
