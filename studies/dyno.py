@@ -424,8 +424,9 @@ def plot_characteristic(result: DynoResult, ax=None):
         ax.plot(v, [c.rebound_force for c in points], "o-", color=colour, ms=3, label=f"{tag}rebound (max)")
         ax.plot(v, [-c.compression_force for c in points], "s--", color=colour, ms=3,
                 label=f"{tag}compression (|min|)")
+    fastest = max((c.peak_velocity for c in result.characteristic), default=0.0)
     for knee, style in ((result.rebound_knee_velocity, "C0"), (result.compression_knee_velocity, "C1")):
-        if knee is not None and math.isfinite(knee):
+        if knee is not None and knee <= fastest:  # a valve that opens beyond the test is not drawn
             ax.axvline(knee, color=style, ls=":", lw=1)
     amp = result.characteristic[0].amplitude if result.characteristic else float("nan")
     ax.set_xlabel("peak stroke velocity [m/s]")

@@ -63,8 +63,8 @@ def test_files_are_complete(default_result, tmp_path):
             "force_displacement.png", "characteristic.png"} <= names
     with open(tmp_path / "loops.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert set(rows[0]) == {"test", "amplitude_mm", "frequency_Hz", "time_s", "position_mm", "velocity_m_s",
-                            "force_N"}
+    assert set(rows[0]) == {"test", "command", "amplitude_mm", "frequency_Hz", "time_s", "position_mm",
+                            "velocity_m_s", "force_N"}
     assert all(math.isfinite(float(r["force_N"])) for r in rows)
     assert {r["test"] for r in rows} == {"1", "2"}
     with open(tmp_path / "characteristic.csv") as fh:

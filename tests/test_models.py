@@ -11,7 +11,16 @@ from conftest import last_cycle, sine_run
 from damper import (ATMOSPHERIC_PRESSURE, DynamicDamper, LinearDamper, QuasiStaticDamper, make_damper,
                     tabulate_force_map)
 from damper import _kernels as k
+from damper import preset
 from damper.models import chamber_geometry
+
+
+@pytest.fixture(scope="module", params=["passenger_car", "cdc_passenger_car"])
+def params(request):
+    """Both topologies: the paper's passive damper and the semi-active (CDC) one, whose
+    control valve the tests here hold at command 0 (its hardest); test_cdc.py steps it at
+    other commands."""
+    return preset(request.param)
 
 
 def test_damper_package_does_not_import_mujoco():
@@ -45,14 +54,15 @@ def test_static_pressure_follows_the_gas_law(params):
 
 
 def test_quasi_static_and_dynamic_agree_at_low_frequency(params):
-    # 0.5 Hz, +-25 mm: the chambers' hydraulic time constants (~1 ms) are 300 times shorter
-    # than the stroke period, so compressibility must not change the force beyond 2 %
+    # 0.5 Hz, +-25 mm: the chambers' hydraulic time constants (1-2 ms) are 300 times shorter
+    # than the stroke period, so compressibility must not change the force beyond 2 % of its
+    # range. The largest difference is at the stroke's reversal, where friction and the valves
+    # turn the force over by ~3 kN/s: 1.5 ms of lag there is ~5 N.
     f = 0.5
     _, _, _, f_dyn = sine_run(DynamicDamper(params), 0.025, f, dt=1e-3)
     _, _, _, f_qs = sine_run(QuasiStaticDamper(params), 0.025, f, dt=1e-3)
     f_dyn, f_qs = last_cycle([f_dyn, f_qs], f)
-    peak = np.abs(f_qs).max()
-    assert np.abs(f_dyn - f_qs).max() <= 0.02 * peak
+    assert np.abs(f_dyn - f_qs).max() <= 0.02 * np.ptp(f_qs)
 
 
 def _fv_loop_area(frequency, model, peak_velocity=0.3):
@@ -432,7 +442,7 @@ def test_a_held_opening_starts_newton_from_the_linearised_orifice(params):
     command moves by 1e-9 every step (so every start evaluates the orifice, on a virtually
     identical damper), on a five-sine stroke up to 0.65 m/s, the force agrees to the stage
     solver's tolerance. Each chamber's pressure is solved until Newton's next update is under
-    1 kPa, so two solves may differ by that much in each chamber; the force is
+    1 kPa, so two solves may differ by twice that in each chamber; the force is
     p_R (A_p - A_rod) - p_C A_p. The evaluations per step stay within a few percent
     (measured: 3.088 against 3.083 here; 3.37 against 3.43 on a class C road stroke)."""
     d = DynamicDamper(params)
@@ -450,6 +460,7 @@ def test_a_held_opening_starts_newton_from_the_linearised_orifice(params):
             evaluations += d.readout["network_evaluations"]
         runs[name] = (np.array(forces), evaluations / t.size)
     (f_held, ev_held), (f_moving, ev_moving) = runs["held"], runs["moving"]
-    tolerance = 1e3 * (d._P[k.P_AR] + d._P[k.P_AP])
+    # each solve ends within the tolerance of the root, from either side: two within twice it
+    tolerance = 2e3 * (d._P[k.P_AR] + d._P[k.P_AP])
     assert np.abs(f_held - f_moving).max() < tolerance
     assert abs(ev_held - ev_moving) < 0.05 * ev_moving
