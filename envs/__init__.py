@@ -55,10 +55,14 @@ __all__ = [
 from gymnasium.envs.registration import register as _register
 from gymnasium.envs.registration import registry as _registry
 
-if "QuarterCarSemiActive-v0" not in _registry:
-    _register(
-        id="QuarterCarSemiActive-v0",
-        entry_point="envs.semi_active:QuarterCarSemiActiveEnv",
-        vector_entry_point="envs.vector:QuarterCarSemiActiveVectorEnv",  # gymnasium.make_vec(..., "vector_entry_point")
-        max_episode_steps=1000,  # 10 s at the default 100 Hz control rate (the env's episode_duration)
-    )
+# v1: the semi-active CDC damper (the env's default); v0: the paper's passive damper, whose
+# adjustable element is its R-C bypass (it softens the rebound only)
+for _version, _damper in (("v1", None), ("v0", "passenger_car")):
+    if f"QuarterCarSemiActive-{_version}" not in _registry:
+        _register(
+            id=f"QuarterCarSemiActive-{_version}",
+            entry_point="envs.semi_active:QuarterCarSemiActiveEnv",
+            vector_entry_point="envs.vector:QuarterCarSemiActiveVectorEnv",  # gymnasium.make_vec(..., "vector_entry_point")
+            max_episode_steps=1000,  # 10 s at the default 100 Hz control rate (the env's episode_duration)
+            kwargs={} if _damper is None else {"damper_params": _damper},
+        )

@@ -1,15 +1,20 @@
 """Gymnasium environment for semi-active suspension control of the quarter car.
 
-``gymnasium.make("QuarterCarSemiActive-v0")`` after ``import envs``.
+``gymnasium.make("QuarterCarSemiActive-v1")`` after ``import envs`` (the CDC damper, whose
+control valve acts in both strokes); ``QuarterCarSemiActive-v0`` is the same env with the
+paper's passive damper and its R-C bypass as the adjustable element.
 
 Action
 ------
-``Box(0, 1, (1,), float32)``: the command of the damper's adjustable bypass valve, held over
-one control period. 0 keeps the bypass closed (the passive damper's own, hardest
-characteristic); 1 opens it fully (softest). The valve follows the command with its
-first-order lag (10 ms in the preset), and the damper stays passive whatever the command:
-it can only dissipate, as a real semi-active damper. A NaN, a value outside [0, 1] or a wrong
-shape raises ``ValueError``.
+``Box(0, 1, (1,), float32)``: the command of the damper's adjustable valve, held over one
+control period; 0 is its hardest setting, 1 its softest. With the default CDC damper it sets
+the control valve's blow-off pressure and opening, in rebound and compression alike (at
+0.5 m/s: 1.27 kN to 0.15 kN in rebound, -0.51 to -0.19 kN in compression); with the paper's
+damper (``damper_params="passenger_car"``, the v0 id) it opens the R-C bypass, which softens
+the rebound only. The valve follows the command with its first-order lag (15 ms in the CDC
+preset, 10 ms in the passive one), and the damper stays passive whatever the command: it can
+only dissipate, as a real semi-active damper. A NaN, a value outside [0, 1], a wrong shape or
+a non-numeric action (a string, a bool, a complex number) raises ``ValueError``.
 
 Observation
 -----------
@@ -149,13 +154,27 @@ def _rewards(log, stop, taken, mask, sos, states, geometry, out):
             out[c, 2] = travel
 
 
-SEMI_ACTIVE_PRESET = "passenger_car"
-"""The damper preset the semi-active env and the controller studies use by default."""
+SEMI_ACTIVE_PRESET = "cdc_passenger_car"
+"""The damper preset the semi-active env and the controller studies use by default: the CDC
+twin-tube, whose control valve acts in both strokes."""
 
 
 def default_damper_params() -> DamperParameters:
     """The default damper of semi-active control: :data:`SEMI_ACTIVE_PRESET`."""
     return preset(SEMI_ACTIVE_PRESET)
+
+
+def real_array(values: Any, who: str) -> np.ndarray:
+    """``values`` as a float array if they are real numbers (integers or floats); a string, a
+    bool, a complex number or an object is a ``ValueError`` naming it, not a silent cast."""
+    try:
+        a = np.asarray(values)
+    except (TypeError, ValueError):
+        a = np.array(None, dtype=object)
+    if a.dtype.kind not in "fiu":
+        kind = {"b": "bools", "c": "complex numbers"}.get(a.dtype.kind, "text or objects")
+        raise ValueError(f"{who} = {values!r}: must be real numbers (valve commands in [0, 1]), not {kind}")
+    return a.astype(float, copy=False)
 
 
 def _number(name: str, value: Any, *, low: float | None = None, positive: bool = False) -> float:
@@ -180,8 +199,10 @@ class QuarterCarSemiActiveEnv(gym.Env):
         Default: the ``passenger_car`` preset (its timestep is replaced by ``1/physics_rate``).
     damper : {"dynamic", "quasi-static", "linear"}
         Damper fidelity.
-    damper_params : DamperParameters, optional
-        Hydraulic damper parameters (default preset).
+    damper_params : DamperParameters or str, optional
+        Hydraulic damper parameters, or a shipped preset's name (default
+        :data:`SEMI_ACTIVE_PRESET`, the semi-active CDC damper; ``"passenger_car"`` is the
+        paper's passive damper with its R-C bypass as the adjustable element).
     road_classes : str or sequence of str
         ISO 8608 classes to draw from (default B, C, D).
     speed_range : float or (float, float)
@@ -221,7 +242,7 @@ class QuarterCarSemiActiveEnv(gym.Env):
         *,
         vehicle: VehicleParameters | None = None,
         damper: str = "dynamic",
-        damper_params: DamperParameters | None = None,
+        damper_params: DamperParameters | str | None = None,
         road_classes: str | Sequence[str] = ("B", "C", "D"),
         speed_range: float | tuple[float, float] = (10.0, 25.0),
         events: bool | Sequence[str] = False,
@@ -342,6 +363,8 @@ class QuarterCarSemiActiveEnv(gym.Env):
         self.vehicle = base.replace(**{"simulation.timestep": 1.0 / self.physics_rate})
         if damper_params is None and damper != "linear":
             damper_params = default_damper_params()
+        elif isinstance(damper_params, str):
+            damper_params = preset(damper_params)
         self.car = QuarterCar(self.vehicle, make_damper(damper, damper_params))
         s = self.vehicle.suspension
         self._compression_start = self.travel_margin * s.compression_travel
@@ -421,15 +444,11 @@ class QuarterCarSemiActiveEnv(gym.Env):
                          for value, high in zip(obs, self._high_list)], dtype=np.float32)
 
     def _check_action(self, action: Any) -> float:
-        if type(action) is np.ndarray and action.shape == (1,):  # the usual case, fast
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":  # the usual case, fast
             u = float(action[0])
             if 0.0 <= u <= 1.0:
                 return u
-        try:
-            a = np.asarray(action, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"QuarterCarSemiActive: action = {action!r} must be a number in [0, 1] of shape (1,)") \
-                from None
+        a = real_array(action, "QuarterCarSemiActive: action")
         if a.size != 1 or a.ndim > 1:
             raise ValueError(f"QuarterCarSemiActive: action of shape {a.shape} must have shape (1,) (the valve command)")
         u = float(a.reshape(()))

@@ -24,7 +24,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from .batch import BatchDrive, CarBatch, copies
 from .metrics import ride_summary
-from .semi_active import QuarterCarSemiActiveEnv, _rewards
+from .semi_active import QuarterCarSemiActiveEnv, _rewards, real_array
 
 __all__ = ["QuarterCarSemiActiveVectorEnv"]
 
@@ -149,11 +149,7 @@ class QuarterCarSemiActiveVectorEnv(VectorEnv):
     # ---- stepping -------------------------------------------------------------------
 
     def _check_actions(self, actions: Any) -> np.ndarray:
-        try:
-            a = np.asarray(actions, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"QuarterCarSemiActiveVectorEnv: actions {actions!r} must be numbers of shape "
-                             f"({self.num_envs}, 1)") from None
+        a = real_array(actions, "QuarterCarSemiActiveVectorEnv: actions")
         if a.shape not in ((self.num_envs, 1), (self.num_envs,)):
             raise ValueError(f"QuarterCarSemiActiveVectorEnv: actions of shape {a.shape} must have shape "
                              f"({self.num_envs}, 1) (one valve command per car)")

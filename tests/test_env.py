@@ -35,7 +35,7 @@ def rollout(env, seed, steps, actions_seed=0):
 
 
 def test_registered_and_made_with_a_time_limit():
-    env = gym.make("QuarterCarSemiActive-v0")
+    env = gym.make("QuarterCarSemiActive-v1")
     assert env.spec.max_episode_steps == 1000  # 10 s at 100 Hz
     unwrapped = env.unwrapped
     assert unwrapped.episode_steps == 1000 and unwrapped.steps_per_action == 10
@@ -55,7 +55,7 @@ def _gl_works() -> bool:
 def test_gymnasium_env_checker_passes():
     # the render check builds an rgb_array env, which needs an offscreen GL context: it runs
     # wherever one exists (tests/test_env.py::test_rgb_array_rendering checks the image)
-    env = gym.make("QuarterCarSemiActive-v0", **SHORT)
+    env = gym.make("QuarterCarSemiActive-v1", **SHORT)
     check_env(env.unwrapped, skip_render_check=not _gl_works())
     env.close()
 
@@ -64,7 +64,7 @@ def test_rgb_array_rendering():
     if not _gl_works():
         pytest.skip("no offscreen OpenGL (EGL/OSMesa) on this machine")
     code = ("import numpy as np, gymnasium as gym, envs\n"
-            "env = gym.make('QuarterCarSemiActive-v0', render_mode='rgb_array', render_size=(160, 120))\n"
+            "env = gym.make('QuarterCarSemiActive-v1', render_mode='rgb_array', render_size=(160, 120))\n"
             "env.reset(seed=0); env.step(np.array([0.5], np.float32))\n"
             "img = env.render(); assert img.shape == (120, 160, 3) and img.dtype == np.uint8, img.shape\n"
             "assert img.std() > 1.0  # a scene, not a blank frame\n"
@@ -177,12 +177,25 @@ def test_episode_summary_at_the_end():
 
 
 @pytest.mark.parametrize("bad", [np.array([np.nan], np.float32), np.array([0.2, 0.3]), np.array([1.5]), "hard",
-                                 np.array([-0.1])])
+                                 np.array([-0.1]), "0.5", True, np.array([True]), 0.5 + 0j, object(), [0.5, "x"]])
 def test_invalid_actions_are_refused(bad):
+    """Out of range, NaN, the wrong shape, or not a real number (a string that reads as one,
+    a bool, a complex number, an object): refused, never cast."""
     env = QuarterCarSemiActiveEnv(**SHORT)
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(bad)
+
+
+def test_v1_drives_the_cdc_damper_and_v0_the_paper_s():
+    import warnings
+
+    assert gym.make("QuarterCarSemiActive-v1").unwrapped.car.damper.params.name == "cdc_passenger_car"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # gymnasium: "v0 is out of date"
+        assert gym.make("QuarterCarSemiActive-v0").unwrapped.car.damper.params.name == "passenger_car"
+    with pytest.raises(ValueError, match="unknown damper preset 'nope'"):
+        QuarterCarSemiActiveEnv(damper_params="nope")
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
@@ -222,7 +235,7 @@ def test_vector_envs_give_the_single_envs_rollouts():
             trace.append(env.step(a)[0])
         singles.append(np.array(trace))
     for vector in (gym.vector.SyncVectorEnv, gym.vector.AsyncVectorEnv):
-        venv = vector([lambda: gym.make("QuarterCarSemiActive-v0", **SHORT) for _ in seeds])
+        venv = vector([lambda: gym.make("QuarterCarSemiActive-v1", **SHORT) for _ in seeds])
         obs, _ = venv.reset(seed=seeds)
         trace = [obs]
         for a in actions:
@@ -234,7 +247,7 @@ def test_vector_envs_give_the_single_envs_rollouts():
 
 
 def test_common_wrappers():
-    env = gym.make("QuarterCarSemiActive-v0", **SHORT)
+    env = gym.make("QuarterCarSemiActive-v1", **SHORT)
     env = gym.wrappers.RecordEpisodeStatistics(gym.wrappers.NormalizeObservation(gym.wrappers.ClipAction(env)))
     env.reset(seed=0)
     while True:
@@ -254,7 +267,7 @@ def test_events_are_placed_on_the_road():
 def test_a_longer_episode_through_gym_make_passes_its_limit():
     """gym.make wraps TimeLimit(1000) (10 s at 100 Hz); another length passes its own
     max_episode_steps (docstring), and the episode ends there with its ride summary."""
-    env = gym.make("QuarterCarSemiActive-v0", episode_duration=12.0, max_episode_steps=1200, damper="linear")
+    env = gym.make("QuarterCarSemiActive-v1", episode_duration=12.0, max_episode_steps=1200, damper="linear")
     env.reset(seed=0)
     for step in range(1, 1201):
         _, _, terminated, truncated, info = env.step(np.array([0.5], np.float32))

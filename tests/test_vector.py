@@ -16,7 +16,7 @@ def _both(n, steps, seed, **kwargs):
     """The same seeds and actions through SyncVectorEnv (single envs) and the native vector env."""
     actions = np.random.default_rng(1).uniform(0.0, 1.0, (steps, n, 1)).astype(np.float32)
     out = []
-    for venv in (gym.vector.SyncVectorEnv([lambda: gym.make("QuarterCarSemiActive-v0", **kwargs)] * n),
+    for venv in (gym.vector.SyncVectorEnv([lambda: gym.make("QuarterCarSemiActive-v1", **kwargs)] * n),
                  QuarterCarSemiActiveVectorEnv(n, **kwargs)):
         obs, info = venv.reset(seed=seed)
         trace = [(obs, None, None, None, info)]
@@ -55,7 +55,7 @@ def test_terminations_equal_sync_vector_env():
 
 
 def test_spaces_and_make_vec():
-    venv = gym.make_vec("QuarterCarSemiActive-v0", num_envs=4, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec("QuarterCarSemiActive-v1", num_envs=4, vectorization_mode="vector_entry_point",
                         episode_duration=0.5)
     assert isinstance(venv.unwrapped, QuarterCarSemiActiveVectorEnv)
     assert venv.observation_space.shape == (4, 4) and venv.action_space.shape == (4, 1)
