@@ -19,6 +19,7 @@ import numpy as np
 
 from damper import DamperParameters
 from envs import RoadProfile
+from envs.linear import LinearQuarterCar
 from envs.vehicle import VehicleParameters
 
 from ._output import StudyWriter
@@ -31,15 +32,9 @@ _SPEED = 20.0  # m/s: the wavelength follows from it; a linear car does not care
 
 def closed_form_transmissibility(vehicle: VehicleParameters, damping: float, frequency: float) -> tuple:
     """|body acceleration|, |stroke|, |dynamic tyre load| per unit road amplitude of the linear
-    2-DOF quarter car [1/s^2], [-], [N/m] (tyre damping included)."""
-    w = 2 * math.pi * frequency
-    ms, mu = vehicle.masses.sprung, vehicle.masses.unsprung
-    ks, kt, ct = vehicle.suspension.spring_rate, vehicle.tyre.rate, vehicle.tyre.damping
-    s = 1j * w
-    a = np.array([[ms * s**2 + damping * s + ks, -(damping * s + ks)],
-                  [-(damping * s + ks), mu * s**2 + (damping + ct) * s + ks + kt]])
-    zb, zw = np.linalg.solve(a, np.array([0.0, kt + ct * s]))
-    return abs(s**2 * zb), abs(zb - zw), abs((kt + ct * s) * (1 - zw))
+    2-DOF quarter car [1/s^2], [-], [N/m] (tyre damping included; :class:`envs.linear.LinearQuarterCar`)."""
+    response = LinearQuarterCar.from_vehicle(vehicle, damping).frequency_response(frequency)
+    return tuple(abs(z) for z in response)
 
 
 @dataclass(frozen=True)
