@@ -65,7 +65,11 @@ OBSERVE = ("body_velocity", "wheel_velocity")  # what the classic laws need beyo
 ROLES = {"skyhook": "comfort", "skyhook continuous": "comfort", "groundhook": "road holding",
          "hybrid sky-ground": "balanced", "ADD": "comfort", "SH-ADD": "comfort",
          # the LQR's road-holding weight slides it along its own trade-off: judged by both
-         "clipped LQR": "balanced", "preview LQR": "balanced"}
+         "clipped LQR": "balanced", "preview LQR": "balanced",
+         # the same laws weighted for the tyre load, judged by road holding alone
+         "clipped LQR, road holding": "road holding", "preview LQR, road holding": "road holding"}
+ROAD_HOLDING_WEIGHTS = (30.0, 100.0, 300.0, 1000.0, 3000.0)
+"""r_h candidates of the road-holding LQRs (comfort weight 1)."""
 SCORES = {"comfort": "a_w change at equal DLC [%]", "road holding": "DLC change at equal a_w [%]",
           "balanced": "mean of the a_w change at equal DLC and the DLC change at equal a_w, of those within the "
                       "front's range [%]"}
@@ -497,7 +501,9 @@ def gain_grids(vehicle: VehicleParameters, force_map: ForceMap, control_rate: fl
       wheel-hop frequencies (Savaresi and Spelta tune it per car);
     * clipped LQR: road-holding weight ``r_h`` 1-100 (comfort weight 1: the ratio sets where
       on its trade-off the law lies);
-    * preview LQR: ``r_h`` 3 / 10 / 30 with a preview time of 0.1 / 0.2 / 0.3 s.
+    * preview LQR: ``r_h`` 3 / 10 / 30 with a preview time of 0.1 / 0.2 / 0.3 s;
+    * the road-holding LQRs (the same laws, scored by DLC at equal a_w): ``r_h`` 30-3000
+      (:data:`ROAD_HOLDING_WEIGHTS`), the preview one over 0.2 s.
 
     The defaults (those of :func:`envs.controllers.classic_controllers` and of the model-based
     laws' constructors) are among the candidates. ``control_rate`` [Hz] is the preview law's.
@@ -509,10 +515,13 @@ def gain_grids(vehicle: VehicleParameters, force_map: ForceMap, control_rate: fl
     lqr = ClippedLQR(vehicle, force_map)
     preview = PreviewLQR(vehicle, force_map, 20.0, control_rate=control_rate)
 
-    def preview_law(g: dict) -> PerSpeed:
-        return PerSpeed(preview.name, lambda speed: PreviewLQR(
+    def preview_law(g: dict, name: str = preview.name) -> PerSpeed:
+        return PerSpeed(name, lambda speed: _named(name, PreviewLQR(
             vehicle, force_map, speed, preview_time=g["preview_time_s"], control_rate=control_rate,
-            road_holding_weight=g["road_holding_weight"]))
+            road_holding_weight=g["road_holding_weight"])))
+
+    holding = tuple({"road_holding_weight": w} for w in ROAD_HOLDING_WEIGHTS)
+    lqr_holding, preview_holding = f"{lqr.name}, road holding", f"{preview.name}, road holding"
 
     grids = [
         GainGrid("skyhook continuous", ROLES["skyhook continuous"], {"c_sky_N_s_m": sky},
@@ -536,8 +545,20 @@ def gain_grids(vehicle: VehicleParameters, force_map: ForceMap, control_rate: fl
                  tuple({"road_holding_weight": w, "preview_time_s": t} for w in (3.0, 10.0, 30.0)
                        for t in (0.1, 0.2, 0.3)),
                  preview_law),
+        GainGrid(lqr_holding, ROLES[lqr_holding], holding[2], holding,
+                 lambda g: _named(lqr_holding, ClippedLQR(vehicle, force_map,
+                                                          road_holding_weight=g["road_holding_weight"]))),
+        GainGrid(preview_holding, ROLES[preview_holding], {**holding[2], "preview_time_s": 0.2},
+                 tuple({**g, "preview_time_s": 0.2} for g in holding),
+                 lambda g: preview_law(g, preview_holding)),
     ]
     return grids
+
+
+def _named(name: str, controller: Controller) -> Controller:
+    """``controller`` reported under ``name`` (a variant of a law with other weights)."""
+    controller.name = name
+    return controller
 
 
 _GAIN_UNITS = {"c_sky_N_s_m": ("c_sky", "N s/m"), "c_ground_N_s_m": ("c_gnd", "N s/m"), "alpha": ("alpha", ""),

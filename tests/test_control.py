@@ -204,6 +204,8 @@ def test_the_default_laws_take_their_gains(fmap):
     assert laws["skyhook continuous"].c_sky == pytest.approx(
         2.0 * math.sqrt(vehicle.suspension.spring_rate * vehicle.masses.sprung))
     assert laws["preview LQR"].build(25.0).speed == 25.0  # built per road speed
+    holding = laws["preview LQR, road holding"].build(25.0)  # a variant reported under its own name
+    assert holding.name == "preview LQR, road holding" and holding.cost.road_holding_weight == 300.0
 
 
 def test_tuning_must_not_see_an_evaluation_road():
@@ -241,12 +243,12 @@ def test_qcar_control_writes_its_files(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     rows = summary["rows"]
     laws = ["skyhook", "skyhook continuous", "groundhook", "hybrid sky-ground", "ADD", "SH-ADD", "clipped LQR",
-            "preview LQR"]
+            "preview LQR", "clipped LQR, road holding", "preview LQR, road holding"]
     assert [r["controller"] for r in rows] == ["passive u=0.00", "passive u=0.50", "passive u=1.00", *laws]
     assert not summary["interrupted"] and summary["theory_checks"]
     assert summary["settings"]["training_cases"][0]["seed"] == 1000 and summary["settings"]["cases"][0]["seed"] == 0
     assert set(summary["gains"]) == {"skyhook continuous", "hybrid sky-ground", "SH-ADD", "clipped LQR",
-                                     "preview LQR"}
+                                     "preview LQR", "clipped LQR, road holding", "preview LQR, road holding"}
     assert all(len(t["candidates"]) >= 5 for t in summary["tuning"])
     # a softer constant command rides more softly on this road
     assert np.all(np.diff([r["a_w_m_s2"] for r in rows[:3]]) < 0)
