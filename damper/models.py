@@ -414,8 +414,9 @@ class Damper:
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
         """Advance over a step of ``dt`` [s] ending at ``position`` [m], ``velocity`` [m/s].
 
-        ``command`` in [0, 1] opens the semi-active bypass (0: passive). Returns the rod
-        force at the end of the step [N], tension positive.
+        ``command`` in [0, 1] sets the semi-active valve (0: hardest, the passive damper's own
+        characteristic where it has a bypass; 1: softest). Returns the rod force at the end of
+        the step [N], tension positive. A bool command is a ``TypeError`` (not read as 0 or 1).
         """
         raise NotImplementedError
 
@@ -500,6 +501,9 @@ class _Hydraulic(Damper):
         empty a chamber (only the dynamic model follows that stroke)."""
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
+        if command.__class__ is not float and command.__class__ is not int:
+            # the compiled step would read a bool as 0 or 1, and try to compile for a complex
+            _check_step_inputs(self, position, velocity, dt, command)
         try:
             force = self._step(self._S, self._packed, position, velocity, dt, command)
         except TypingError:
@@ -763,7 +767,8 @@ class LinearDamper(Damper):
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
         try:
-            good = 0.0 < dt < math.inf and 0.0 <= command <= 1.0 and math.isfinite(velocity) and math.isfinite(position)
+            good = (0.0 < dt < math.inf and 0.0 <= command <= 1.0 and math.isfinite(velocity) and math.isfinite(position)
+                    and command.__class__ is not bool)
         except TypeError:
             good = False
         if not good:

@@ -372,6 +372,9 @@ def test_non_numeric_input_is_a_type_error(cls):
     d = cls()
     with pytest.raises(TypeError, match="position must be a real number"):
         d.step("0.01", 0.0, 1e-3)
+    for command in (True, "0.5", 0.5j):  # a bool would read as 0 or 1: refused like the others
+        with pytest.raises(TypeError, match="command must be a real number"):
+            d.step(0.0, 0.0, 1e-3, command)
     with pytest.raises(ValueError, match="velocity"):
         d.reset(0.0, math.nan)
 
