@@ -104,13 +104,15 @@ P_S_VAP = P_OIL + 5  # s(p_vap) [-]
 P_INV_S_VAP = P_OIL + 6  # 1 / s(p_vap) [-]
 # the proportional control valve R -> E (damper.parameters.ControlValve); all 0: none
 P_CV = P_OIL + 7
+# (each blended quantity is stored at both ends, blended as (1 - u) a + u b: exact at u = 1
+# whatever the ratio of the ends, where a + u (b - a) can cancel to 0)
 P_CV_ON = P_CV  # 1 if the damper has one
 P_CV_INV_B2 = P_CV + 1  # 1 / A_bleed^2 at command 0 [1/m^4]
-P_CV_INV_B2_SLOPE = P_CV + 2  # its change to command 1 [1/m^4]
+P_CV_INV_B2_SOFT = P_CV + 2  # and at command 1 [1/m^4]
 P_CV_DP0 = P_CV + 3  # blow-off pressure at command 0 [Pa]
-P_CV_DP0_SLOPE = P_CV + 4  # its change to command 1 [Pa]
-P_CV_INV_A2 = P_CV + 5  # 1 / A_port^2 at command 0 [1/m^4]
-P_CV_INV_A2_SLOPE = P_CV + 6  # its change to command 1 [1/m^4]
+P_CV_DP0_SOFT = P_CV + 4  # and at command 1 [Pa]
+P_CV_INV_A2 = P_CV + 5  # 1 / A_main^2 at command 0 [1/m^4]
+P_CV_INV_A2_SOFT = P_CV + 6  # and at command 1 [1/m^4]
 P_CV_OPENING = P_CV + 7  # the main stage's opening pressure (its transition pressure) [Pa]
 P_CV_CD_SQRT = P_CV + 8  # C_d sqrt(2/rho)
 P_CV_DPT_AREA = P_CV + 9  # the bleed's transition pressure times its area [Pa m^2]
@@ -467,12 +469,13 @@ def control_valve_flow(dp, opening, P):
     """
     if P[P_CV_ON] == 0.0:
         return 0.0, 0.0
-    inv_bleed = math.sqrt(P[P_CV_INV_B2] + opening * P[P_CV_INV_B2_SLOPE])
+    hard = 1.0 - opening
+    inv_bleed = math.sqrt(hard * P[P_CV_INV_B2] + opening * P[P_CV_INV_B2_SOFT])
     qb, gb = orifice_flow(dp, P[P_CV_CD_SQRT] / inv_bleed, P[P_CV_DPT_AREA] * inv_bleed)
-    excess = dp - (P[P_CV_DP0] + opening * P[P_CV_DP0_SLOPE])
+    excess = dp - (hard * P[P_CV_DP0] + opening * P[P_CV_DP0_SOFT])
     if excess <= 0.0:
         return qb, gb
-    inv_area = math.sqrt(P[P_CV_INV_A2] + opening * P[P_CV_INV_A2_SLOPE])
+    inv_area = math.sqrt(hard * P[P_CV_INV_A2] + opening * P[P_CV_INV_A2_SOFT])
     qm, gm = orifice_flow(excess, P[P_CV_CD_SQRT] / inv_area, P[P_CV_OPENING])
     return qb + qm, gb + gm
 
@@ -1262,6 +1265,8 @@ def _control_valve_balance(pc, target_r, target_sum, p_vap, opening, T, P, S):
     pr = pc + _solve_balance(3, target_r, p_vap, opening, T, P, S, p_vap - pc, 1)
     if not math.isfinite(pr):
         return math.nan, math.nan
+    if pr - p_vap <= 1e-8 * (abs(pc) + 1.0):  # at its floor, to the solve's tolerance on the drop
+        pr = p_vap
     pe = S[O_PE]
     return target_sum - passage_flow(pc - pe, T, NET_BASE)[0] - control_valve_flow(pr - pe, opening, P)[0], pr
 
@@ -1327,7 +1332,7 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
     there (R cavitating in compression: C's balance is then solved with ``p_R = p_vap``).
     With a control valve R -> E the balances are R's, ``Q_RC + Q_RE = (A_p - A_rod) v``,
     and the reserve's, ``Q_CE + Q_RE = -A_rod v``, solved together
-    (:func:`_control_valve_pressures`).
+    (:func:`_control_valve_pressures`); with R cavitating, C's balance alone, as without.
     There is no void memory: the force recovers as soon as the motion reverses.
     Dissipated energy is integrated with the trapezoidal rule over host steps.
     """
@@ -1343,6 +1348,14 @@ def quasi_static_step(S, P, T, x1, v1, dt, command):
         pr, pc = _control_valve_pressures(P[P_AR] * v1, -P[P_AROD] * v1, p_vap, u, T, P, S)
         if not (math.isfinite(pr) and math.isfinite(pc)):
             return math.nan
+        if pr <= p_vap:
+            # R cavitates: its balance and the reserve's do not hold (a void takes up the
+            # difference); C's does, its outflow A_p |v| split into the piston and the base
+            # (slot 0: unused by the control valve's solves)
+            pr = p_vap
+            pc = _solve_balance(2, P[P_AP] * v1, p_vap, u, T, P, S, p_vap, 0)
+            if not math.isfinite(pc):
+                return math.nan
     else:
         pc = pe + _solve_balance(1, -P[P_AROD] * v1, p_vap, u, T, P, S, -math.inf, 0)
         if not math.isfinite(pc):

@@ -336,15 +336,15 @@ def _pack_control_valve(params: DamperParameters, P: np.ndarray) -> None:
     oil = params.oil
     P[k.P_CV_ON] = 1.0
     P[k.P_CV_INV_B2] = cv.hard_bleed_area**-2
-    P[k.P_CV_INV_B2_SLOPE] = cv.soft_bleed_area**-2 - cv.hard_bleed_area**-2
+    P[k.P_CV_INV_B2_SOFT] = cv.soft_bleed_area**-2
     # the transition pressure at the softest bleed, which grows like 1 / area as it closes
     dpt = _transition_pressure(oil, cv.discharge_coefficient, math.sqrt(4.0 * cv.soft_bleed_area / math.pi),
                                f"parameters '{params.name}': control_valve", cv.soft_bleed_area / cv.hard_bleed_area)
     P[k.P_CV_DPT_AREA] = dpt * cv.soft_bleed_area
     P[k.P_CV_DP0] = cv.hard_pressure
-    P[k.P_CV_DP0_SLOPE] = cv.soft_pressure - cv.hard_pressure
+    P[k.P_CV_DP0_SOFT] = cv.soft_pressure
     P[k.P_CV_INV_A2] = cv.hard_area**-2
-    P[k.P_CV_INV_A2_SLOPE] = cv.soft_area**-2 - cv.hard_area**-2
+    P[k.P_CV_INV_A2_SOFT] = cv.soft_area**-2
     P[k.P_CV_OPENING] = cv.opening_pressure
     P[k.P_CV_CD_SQRT] = cv.discharge_coefficient * math.sqrt(2.0 / oil.density)
     if not np.isfinite(P[k.P_CV:k.P_SIZE]).all():

@@ -83,6 +83,8 @@ RULES = {
     "air": (lambda v: 0.0 <= v <= 0.05, "must be in [0, 0.05] (more entrained air is foam, not oil)"),
     "timestep": (lambda v: 1e-5 <= v <= 2e-3, "must be in [1e-5, 2e-3] s (the damper's host-step range)"),
     "exponent": (lambda v: 1.0 <= v <= 1.67, "must be in [1, 1.67] (isothermal to monatomic adiabatic)"),
+    "valve_area": (lambda v: 1e-12 <= v <= 1e-2, "must be in [1e-12, 1e-2] (1 um^2 to 100 cm^2: a damper valve)"),
+    "valve_pressure": (lambda v: 1.0 <= v <= 1e8, "must be in [1, 1e8] (1 Pa to 100 MPa)"),
 }
 
 
@@ -238,29 +240,30 @@ class ControlValve:
 
     The oil leaves the rebound chamber through an intermediate tube to this valve and into the
     reserve, in both strokes ("uniflow": the piston passes compression flow C -> R, the rod's
-    volume goes on to the valve). Its main stage is law (2), a preloaded disc with a port area
     volume goes on to the valve). The pilot stage sets the main stage's blow-off pressure
     ``dp_0`` and its opening ``A`` from the lagged command ``u``; above blow-off the main
-    stage is an orifice (law (1)) on the pressure in excess of it,
-    ``dp = dp_0(u) + rho Q^2 / (2 (C_d A(u))^2)`` (Savaresi et al. 2010, ch. 2), with
+    stage is an orifice (law (1)) on the pressure in excess of it, which far above blow-off
+    gives ``dp = dp_0(u) + rho Q^2 / (2 (C_d A(u))^2)`` (Savaresi et al. 2010, ch. 2), with
 
     .. math:: \\Delta p_0(u) = (1 - u) \\Delta p_{0,hard} + u \\Delta p_{0,soft}, \\qquad
               A(u)^{-2} = (1 - u) A_{hard}^{-2} + u A_{soft}^{-2}
 
-    so that the characteristic at ``u`` is the blend of the hard and soft ones at equal flow
-    (the pilot pressure follows the solenoid current). The excess is regularised over
-    ``opening_pressure`` (the main stage opens over that rise: the law (1) regularisation with
-    it as the transition pressure). In parallel, the bleed (law (1)) that sets the low-speed
-    damping, its area ``A_b(u)`` blended in the same way (the pilot's own passage).
+    so that there the main stage's characteristic at ``u`` is the blend of the hard and soft
+    ones at equal flow (the pilot pressure follows the solenoid current). The excess is
+    regularised over ``opening_pressure``: law (1)'s laminar regularisation with it as the
+    transition pressure, so the main stage opens over that rise (at an excess of one opening
+    pressure it passes 16 % less than the square-root law, at three 2.6 % less). In parallel,
+    the bleed (law (1)) that sets the low-speed damping, its area ``A_b(u)`` blended in the
+    same way (the pilot's own passage).
     """
 
     hard_pressure: float = _q("Pa", "nonnegative", "blow-off pressure drop at command 0 (hardest)")
     soft_pressure: float = _q("Pa", "nonnegative", "blow-off pressure drop at command 1 (softest)")
-    hard_area: float = _q("m^2", "positive", "main-stage opening at command 0")
-    soft_area: float = _q("m^2", "positive", "main-stage opening at command 1")
-    opening_pressure: float = _q("Pa", "positive", "pressure rise above blow-off over which the main stage opens")
-    hard_bleed_area: float = _q("m^2", "positive", "bleed orifice area at command 0")
-    soft_bleed_area: float = _q("m^2", "positive", "bleed orifice area at command 1")
+    hard_area: float = _q("m^2", "valve_area", "main-stage opening at command 0")
+    soft_area: float = _q("m^2", "valve_area", "main-stage opening at command 1")
+    opening_pressure: float = _q("Pa", "valve_pressure", "pressure rise above blow-off over which the main stage opens")
+    hard_bleed_area: float = _q("m^2", "valve_area", "bleed orifice area at command 0")
+    soft_bleed_area: float = _q("m^2", "valve_area", "bleed orifice area at command 1")
     discharge_coefficient: float = _q("1", "coefficient", "C_d of the bleed and the main stage")
 
 

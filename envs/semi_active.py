@@ -9,7 +9,7 @@ Action
 ``Box(0, 1, (1,), float32)``: the command of the damper's adjustable valve, held over one
 control period; 0 is its hardest setting, 1 its softest. With the default CDC damper it sets
 the control valve's blow-off pressure and opening, in rebound and compression alike (at
-0.5 m/s: 1.27 kN to 0.15 kN in rebound, -0.51 to -0.19 kN in compression); with the paper's
+0.5 m/s: 1.27 kN to 0.22 kN in rebound, -0.51 to -0.20 kN in compression); with the paper's
 damper (``damper_params="passenger_car"``, the v0 id) it opens the R-C bypass, which softens
 the rebound only. The valve follows the command with its first-order lag (15 ms in the CDC
 preset, 10 ms in the passive one), and the damper stays passive whatever the command: it can

@@ -29,6 +29,13 @@ def sine_run(model, amplitude, frequency, *, dt=1e-3, cycles=3, command=0.0):
     return t, x, v, force
 
 
+def lagged_difference(late, early, samples):
+    """At each sample, the smallest |late[i] - early[j]| over j = i - samples ... i: how far a
+    signal is from another delayed by up to ``samples`` (both periodic: the start wraps)."""
+    shifted = np.array([np.roll(early, s) for s in range(samples + 1)])
+    return np.abs(late[None, :] - shifted).min(axis=0)
+
+
 def last_cycle(arrays, frequency, dt=1e-3):
     """The samples of the last cycle of each array."""
     n = int(round(1.0 / (frequency * dt)))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import last_cycle, sine_run
+from conftest import lagged_difference, last_cycle, sine_run
 
 from damper import (DynamicDamper, ParameterError, QuasiStaticDamper, load_parameters, preset, save_parameters,
                     tabulate_force_map)
@@ -33,6 +33,9 @@ def test_authority_in_both_strokes(fan):
           f"compression {hard.compression_force:.0f} / {soft.compression_force:.0f} N")
     assert hard.rebound_force / soft.rebound_force >= 3.0
     assert hard.compression_force / soft.compression_force >= 2.5
+    # the figures the preset and docs/semi_active_damper.md give, to 5 %
+    assert (hard.rebound_force, hard.compression_force) == pytest.approx((1275.0, -510.0), rel=0.05)
+    assert (soft.rebound_force, soft.compression_force) == pytest.approx((223.0, -195.0), rel=0.05)
 
 
 def test_the_hardest_setting_is_near_the_passive_damper(fan, params):
@@ -80,6 +83,51 @@ def test_the_fan_is_ordered_and_its_map_inverts(cdc):
     for v in (-0.6, -0.2, 0.1, 0.3, 0.8):
         for u in (0.1, 0.5, 0.9):
             assert fmap.command_for_force(v, fmap.force(v, u)) == pytest.approx(u, abs=1e-9), (v, u)
+
+
+def test_control_valve_flow_is_counted_as_content_of_its_upstream_chamber(cdc):
+    """R -> E carries R's compressed oil (content = volume / s(p_R)); E -> R the reserve's,
+    taken as incompressible (s = 1), as every other flow out of and into the reserve."""
+    P, T = DynamicDamper(cdc)._P, DynamicDamper(cdc)._T
+    for p_r, p_e in ((3e6, 5e5), (4e5, 5e5)):
+        q = k.control_valve_flow(p_r - p_e, 0.4, P)[0]
+        out = k.network_flows_at(p_r, p_r, p_e, 0.4, P, T)
+        upstream = 1.0 / k.specific_volume(p_r, P) if p_r >= p_e else 1.0
+        assert out[8] == pytest.approx(q * upstream, rel=1e-12) and out[10] == q
+        assert out[9] == pytest.approx(k.control_valve_flow(p_r - p_e, 0.4, P)[1] * upstream, rel=1e-12)
+
+
+@pytest.mark.parametrize("command", [0.0, 0.5, 1.0])
+def test_quasi_static_and_dynamic_agree_at_low_frequency_at_every_command(cdc, command):
+    """0.5 Hz, +-25 mm: the dynamic force is the quasi-static one delayed by the chambers' lag
+    (under 3 ms), within 2 % of the peak force (see test_models.py)."""
+    f = 0.5
+    _, _, _, f_dyn = sine_run(DynamicDamper(cdc), 0.025, f, command=command)
+    _, _, _, f_qs = sine_run(QuasiStaticDamper(cdc), 0.025, f, command=command)
+    f_dyn, f_qs = last_cycle([f_dyn, f_qs], f)
+    assert lagged_difference(f_dyn, f_qs, 3).max() <= 0.02 * np.abs(f_qs).max()
+
+
+def test_quasi_static_with_a_cavitating_rebound_chamber_solves_c_s_balance(cdc):
+    """An undersized piston intake: in compression R cannot fill and holds the vapour
+    pressure. C's balance then sets p_C; the steady dynamic model agrees (within 1 %)."""
+    p = cdc.replace(**{"piston.bypass_valve.port_area": 3e-6, "piston.bypass_valve.max_lift": 1e-4})
+    v, x = -1.0, 0.03
+    d = DynamicDamper(p)
+    d.reset(x, v, 1.0)
+    for _ in range(40):
+        x += v * 1e-3
+        f_dyn = d.step(x, v, 1e-3, 1.0)
+    q = QuasiStaticDamper(p)
+    q.reset(x, v, 1.0)
+    f_qs = q.step(x, v, 1e-3, 1.0)
+    assert q.pressures["rebound"] == cdc.oil.vapour_pressure
+    flows = q.flows
+    q_rc = flows["rebound"] - flows["bypass"]
+    q_ce = flows["compression"] - flows["intake"]
+    area = q._P[k.P_AP]
+    assert q_rc - q_ce == pytest.approx(area * v, rel=1e-6)  # C's balance: dV_C/dt = A_p v
+    assert f_qs == pytest.approx(f_dyn, rel=0.01)
 
 
 @pytest.mark.parametrize("command", [0.5, 1.0])
@@ -151,8 +199,9 @@ def test_halving_the_step_changes_peak_forces_below_half_percent_at_the_soft_end
 
 @pytest.mark.parametrize("fidelity", [DynamicDamper, QuasiStaticDamper])
 def test_no_nan_to_3_m_s_and_30_hz_with_a_switching_command(cdc, fidelity):
-    """The whole envelope (peak velocity up to 3 m/s, up to 30 Hz, the full travel) with the
-    command jumping between its ends every 25 ms: finite forces, no pressure below vapour."""
+    """The envelope (peak velocity up to 3 m/s, up to 30 Hz, +-60 mm: the car's travel between
+    its bump stops) with the command jumping between its ends every 25 ms: finite forces, no
+    pressure below vapour."""
     p_vap = cdc.oil.vapour_pressure
     for amplitude, frequency in ((0.06, 0.5), (0.06, 3.0 / (2 * math.pi * 0.06)), (0.016, 30.0), (0.002, 30.0),
                                  (0.03, 15.0)):
@@ -170,8 +219,9 @@ def test_no_nan_to_3_m_s_and_30_hz_with_a_switching_command(cdc, fidelity):
 
 def test_the_force_follows_the_lagged_command(cdc):
     """At a steady 0.3 m/s rebound the command steps from hardest to softest: the opening is
-    the exact first-order lag of the solenoid (tau = 15 ms), and the force falls from the
-    hard to the soft quasi-static force as the opening does (within the chambers' own lag)."""
+    the exact first-order lag of the solenoid (tau = 15 ms), and at every step the force is
+    the quasi-static force at that opening, to within the chambers' own lag (the force falls
+    at up to 66 kN/s; 1.5 ms of it is about 100 N) and 2 % of the hard force."""
     tau = cdc.semi_active.time_constant
     d = DynamicDamper(cdc)
     q = QuasiStaticDamper(cdc)
@@ -179,16 +229,23 @@ def test_the_force_follows_the_lagged_command(cdc):
     d.reset(x, v, 0.0)
     for _ in range(30):
         x += v * dt
-        d.step(x, v, dt, 0.0)
-    forces = []
+        hard = d.step(x, v, dt, 0.0)
+
+    def steady(opening):
+        """The quasi-static force with the valve held at ``opening``."""
+        q.reset(x, v, opening)
+        return q.step(x, v, dt, opening)
+
+    settled = []
     for i in range(1, 101):
         x += v * dt
-        forces.append(d.step(x, v, dt, 1.0))
-        assert d.command_opening == pytest.approx(1 - math.exp(-i * dt / tau), rel=1e-12)
-    q.reset(x, v, 1.0)
-    soft = q.step(x, v, dt, 1.0)
-    assert forces[-1] == pytest.approx(soft, rel=0.02)
-    assert forces[0] > 3 * soft  # still near the hard force one step after the command
+        force = d.step(x, v, dt, 1.0)
+        opening = d.command_opening
+        assert opening == pytest.approx(1 - math.exp(-i * dt / tau), rel=1e-12)
+        now, before = steady(opening), steady(max(0.0, 1.0 - math.exp(-(i * dt - 1.5e-3) / tau)))
+        assert min(now, before) - 0.02 * hard <= force <= max(now, before) + 0.02 * hard, i
+        settled.append(abs(force - now))
+    assert settled[-1] < 0.01 * hard  # after 6.7 time constants the opening and force have settled
 
 
 @pytest.mark.parametrize(("change", "field"), [
@@ -198,6 +255,8 @@ def test_the_force_follows_the_lagged_command(cdc):
     ({"semi_active.time_constant": -0.01}, "semi_active.time_constant"),
     ({"control_valve.hard_area": 0.0}, "control_valve.hard_area"),
     ({"control_valve.opening_pressure": float("nan")}, "control_valve.opening_pressure"),
+    ({"control_valve.hard_area": 1e-200}, "control_valve.hard_area"),
+    ({"control_valve.opening_pressure": 1e300}, "control_valve.opening_pressure"),
 ])
 def test_a_valve_that_cannot_be_is_a_named_error(cdc, change, field):
     with pytest.raises(ParameterError, match=field.replace(".", r"\.")):

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import last_cycle, sine_run
+from conftest import lagged_difference, last_cycle, sine_run
 
 from damper import (ATMOSPHERIC_PRESSURE, DynamicDamper, LinearDamper, QuasiStaticDamper, make_damper,
                     tabulate_force_map)
@@ -55,14 +55,14 @@ def test_static_pressure_follows_the_gas_law(params):
 
 def test_quasi_static_and_dynamic_agree_at_low_frequency(params):
     # 0.5 Hz, +-25 mm: the chambers' hydraulic time constants (1-2 ms) are 300 times shorter
-    # than the stroke period, so compressibility must not change the force beyond 2 % of its
-    # range. The largest difference is at the stroke's reversal, where friction and the valves
-    # turn the force over by ~3 kN/s: 1.5 ms of lag there is ~5 N.
+    # than the stroke period, so compressibility delays the force by them and changes it by
+    # no more than 2 % of its peak beyond that delay (at the stroke's reversal the force turns
+    # over at ~3 kN/s: there the delay alone is ~5 N)
     f = 0.5
     _, _, _, f_dyn = sine_run(DynamicDamper(params), 0.025, f, dt=1e-3)
     _, _, _, f_qs = sine_run(QuasiStaticDamper(params), 0.025, f, dt=1e-3)
     f_dyn, f_qs = last_cycle([f_dyn, f_qs], f)
-    assert np.abs(f_dyn - f_qs).max() <= 0.02 * np.ptp(f_qs)
+    assert lagged_difference(f_dyn, f_qs, 3).max() <= 0.02 * np.abs(f_qs).max()
 
 
 def _fv_loop_area(frequency, model, peak_velocity=0.3):
