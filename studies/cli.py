@@ -100,8 +100,11 @@ def _load_damper(args):
         return default_damper_params()
     if args.damper is None:
         return preset(args.preset)
-    if not args.damper.exists() and str(args.damper) in preset_names():
-        return preset(str(args.damper))
+    if not args.damper.exists():
+        if str(args.damper) in preset_names():
+            return preset(str(args.damper))
+        raise ValueError(f"--damper {args.damper}: neither a file nor a shipped preset "
+                         f"({', '.join(preset_names())})")
     return load_parameters(args.damper)
 
 

@@ -286,3 +286,6 @@ def test_qcar_dyno_draws_the_fan(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "--commands" in err and "1.5" in err
+    assert main(["dyno", "--damper", "nope", "--out", str(out)]) == 2
+    assert "--damper nope: neither a file nor a shipped preset (cdc_passenger_car, passenger_car)" in \
+        capsys.readouterr().err
