@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/bench_batch.py [--rounds 2]     # the same as: qcar bench
 
-See :mod:`studies.bench` for what is measured. Targets (issue 6, 2-core machine): at least
+See :mod:`studies.bench` for what is measured. Targets (on a 2-core machine): at least
 1,000,000 car-steps/s with the dynamic hydraulic damper, and at least half the linear-law
 batch rate.
 """

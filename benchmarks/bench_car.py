@@ -11,7 +11,7 @@ Three loops over the same ISO 8608 class C road at 72 km/h, 1 kHz physics:
 * the reference: the same MuJoCo loop with a linear damper law ``F = c v`` written directly
   into it (no damper object, no substeps), recording the same signals.
 
-Rounds are interleaved and the best of each is kept. Target (issue 3): the dynamic
+Rounds are interleaved and the best of each is kept. Target: the dynamic
 hydraulic car runs at least half as fast as the linear-law loop.
 """
 

@@ -12,7 +12,7 @@ same class C road at 72 km/h and a fixed action:
 * the env (``QuarterCarSemiActiveEnv.step``, reward and observation included): env steps
   per second, and the physics steps they run.
 
-Rounds are interleaved and the best of each is kept. Target (issue 5): the env adds less
+Rounds are interleaved and the best of each is kept. Target: the env adds less
 than 25 % on top of the physics steps it runs, i.e. its physics-step rate is at least
 1 / 1.25 = 0.8 of the simulator's.
 """

@@ -229,7 +229,7 @@ def disc_valve_flow(dp, preload_dp, lift_compliance, max_lift, seat_perimeter, p
     linear in the pressure above preload for both valve kinds: for a coil-spring disc (2)
     ``c = A_disc / k_s``; for the deflecting compression disc (3) ``c`` is the plate
     compliance of law (4) (:func:`damper.elements.plate_compliance`). The series port area keeps the flow
-    area finite at large lift (an extension of Hou et al. that damper-model.md asks for). Flow
+    area finite at large lift (an extension of Hou et al.). Flow
     forces on the disc and disc inertia are neglected (quasi-static lift, valid below
     about 20 Hz).
 

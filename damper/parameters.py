@@ -269,7 +269,7 @@ class ControlValve:
 
 @dataclass(frozen=True)
 class DamperParameters:
-    """Complete parameter set of the twin-tube damper (see ``damper-model.md``)."""
+    """Complete parameter set of the twin-tube damper (Hou et al. 2011; ``docs/model.md``)."""
 
     geometry: Geometry
     oil: Oil

@@ -1,4 +1,5 @@
-"""The MuJoCo world: the quarter car, its roads, and (coming) the ride measurements and gym env.
+"""The MuJoCo world: the quarter car, its roads, the ride measurements, the batch engine, the gym
+env (single and vector) and the semi-active controllers.
 
 Quick start::
 

@@ -489,8 +489,8 @@ class BatchDrive:
         else:
             # the blocks are independent: each thread takes the next one not yet run when it is
             # free, so a core that runs slower (a busy machine, a core taken by its host) runs
-            # fewer of them instead of holding up the hold (measured, 1000 cars, one of two
-            # cores at half speed: 507,000 car-steps/s against 265,000 with a fixed shard each)
+            # fewer of them instead of holding up the hold (with one of two cores at half
+            # speed, about twice the rate of a fixed shard per thread)
             if self._pool is None:
                 self._pool = ThreadPoolExecutor(max_workers=len(self.batch.shards))
             for future in [self._pool.submit(self._run_block, *block, active, steps) for block in blocks]:

@@ -2,8 +2,8 @@
 
 The laws (functions) map the body velocity ``z_s'``, wheel velocity ``z_u'``, body
 acceleration ``z_s''`` and the stroke velocity ``v_rel = z_s' - z_u'`` (extension positive) to
-a damping coefficient between ``c_min`` and ``c_max`` [N s/m] (ride-standards.md,
-"Semi-active control laws"). The controllers (classes) apply a law to measured signals and
+a damping coefficient between ``c_min`` and ``c_max`` [N s/m] (the sources are listed
+below). The controllers (classes) apply a law to measured signals and
 turn the desired force into the damper's valve command through the damper's own steady force
 map F(v, u) (:class:`damper.ForceMap`): a semi-active damper can only dissipate, so the force
 it can give at ``v_rel`` lies between its passive (command 0) and softest (command 1)

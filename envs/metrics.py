@@ -9,7 +9,8 @@ ISO 2631-1:1997, Mechanical vibration and shock - Evaluation of human exposure t
 vibration - Part 1: General requirements (weightings Annex A / ISO 8041; metrics 6.1-6.3;
 comfort Annex C). M. W. Sayers, "On the calculation of international roughness index from
 longitudinal road profile", Transportation Research Record 1501, 1995 (golden car; ASTM E1926).
-See ``shared/reference/ride-standards.md``.
+D. Cebon, Handbook of Vehicle-Road Interaction, Swets & Zeitlinger, 1999 (dynamic load
+coefficient).
 """
 
 from __future__ import annotations
@@ -294,7 +295,7 @@ def basic_method_valid(aw: float, mtvv: float, vdv_value: float, crest: float, d
 
 
 def dynamic_load_coefficient(tyre_force: np.ndarray, static_force: float) -> float:
-    """DLC = RMS(F_z - F_static) / F_static [-] (ride-standards.md)."""
+    """DLC = RMS(F_z - F_static) / F_static [-] (Cebon 1999)."""
     f = np.asarray(tyre_force, dtype=float)
     if not (math.isfinite(static_force) and static_force > 0.0):
         raise ValueError(f"static_force = {static_force!r} N must be finite and > 0")

@@ -7,8 +7,8 @@ the argument and the value.
 
 References
 ----------
-ISO 8608:2016, Mechanical vibration - Road surface profiles - Reporting of measured data;
-see ``shared/reference/ride-standards.md`` for the PSD, the classes and the pitfalls.
+ISO 8608:2016, Mechanical vibration - Road surface profiles - Reporting of measured data
+(the displacement PSD, its classes A-H and their band).
 """
 
 from __future__ import annotations
@@ -298,7 +298,7 @@ EVENTS = {
     "pothole": (-0.05, 0.5, "a 50 mm deep, 0.5 m long pothole"),
     "cleat": (0.02, 0.05, "a 20 mm, 50 mm long cleat (short sharp bump)"),
 }
-"""Event kinds with realistic default height and length (ride-standards.md)."""
+"""Event kinds with realistic default height and length."""
 
 
 def default_event(kind: str, height: float | None = None, length: float | None = None) -> RoadEvent:
@@ -413,7 +413,7 @@ def envelope(profile: RoadProfile, contact_length: float = 0.2) -> RoadProfile:
     """Tyre enveloping: the moving average of the height over the contact length [m].
 
     A point contact overstates short waves; averaging over the contact patch (0.1-0.25 m) is
-    the usual first-order tyre filter (ride-standards.md). The window is the odd number of
+    the usual first-order tyre filter. The window is the odd number of
     samples nearest the contact length, centred (no shift); the ends repeat the edge height.
     """
     contact_length = _check_positive("contact_length", contact_length)

@@ -48,7 +48,7 @@ DEFAULT_AMPLITUDES = (0.025,)
 DEFAULT_FREQUENCIES = (0.5, 1.0, 2.0, 4.0, 6.0)
 """Loop-test frequencies [Hz]: peak velocities 0.08 ... 0.94 m/s at +-25 mm."""
 DEFAULT_VELOCITIES = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5)
-"""Characteristic peak velocities [m/s] (damper-model.md: 0.05 ... 1.5 m/s)."""
+"""Characteristic peak velocities [m/s] (a dyno's usual range, 0.05 ... 1.5 m/s)."""
 
 _SAMPLES_PER_CYCLE = 500
 _MAX_DT = 1e-3

@@ -1,4 +1,4 @@
-"""The classic semi-active laws on hand-made inputs (ride-standards.md definitions)."""
+"""The classic semi-active laws on hand-made inputs."""
 
 import pytest
 

@@ -17,7 +17,7 @@ def default_result(params):
 
 
 def test_default_damper_has_realistic_forces(default_result):
-    """damper-model.md: rebound 1000-2000 N, compression 400-800 N at 0.5-1 m/s, ratio 2-3."""
+    """Typical passenger-car twin-tube figures: rebound 1000-2000 N, compression 400-800 N at 0.5-1 m/s, ratio 2-3."""
     points = {c.peak_velocity: c for c in default_result.characteristic}
     for v in (0.5, 0.75, 1.0):
         c = points[v]
