@@ -1046,7 +1046,8 @@ def _extrapolated_euler_substep(S, P, T, x_mid, v_mid, x_end, v_end, h, opening_
             start_c = nuc_a
             start_pr = pr_a if void_ra == 0.0 else 0.0
             start_pc = pc_a if void_ca == 0.0 else 0.0
-    nur_c, nuc_c, pr_c, pc_c, pe_c, qrc_c, qce_c, qre_c, ev_c = nur_s, nuc_s, pr_s, pc_s, pe_s, qrc_s, qce_s, qre_s, ev_s
+    nur_c, nuc_c, pr_c, pc_c, pe_c = nur_s, nuc_s, pr_s, pc_s, pe_s
+    qrc_c, qce_c, qre_c, ev_c = qrc_s, qce_s, qre_s, ev_s
     friction_b = friction_force(v_mid, P)
     power_b = qrc_b * (pr_b - pc_b) + qce_b * (pc_b - pe_b) + qre_b * (pr_b - pe_b) + friction_b * v_mid
     friction_a = friction_force(v_end, P)

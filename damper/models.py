@@ -767,8 +767,8 @@ class LinearDamper(Damper):
 
     def step(self, position: float, velocity: float, dt: float, command: float = 0.0) -> float:
         try:
-            good = (0.0 < dt < math.inf and 0.0 <= command <= 1.0 and math.isfinite(velocity) and math.isfinite(position)
-                    and command.__class__ is not bool)
+            good = (0.0 < dt < math.inf and 0.0 <= command <= 1.0 and math.isfinite(velocity)
+                    and math.isfinite(position) and command.__class__ is not bool)
         except TypeError:
             good = False
         if not good:

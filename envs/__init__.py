@@ -63,7 +63,8 @@ for _version, _damper in (("v1", None), ("v0", "passenger_car")):
         _register(
             id=f"QuarterCarSemiActive-{_version}",
             entry_point="envs.semi_active:QuarterCarSemiActiveEnv",
-            vector_entry_point="envs.vector:QuarterCarSemiActiveVectorEnv",  # gymnasium.make_vec(..., "vector_entry_point")
+            # gymnasium.make_vec(..., vectorization_mode="vector_entry_point")
+            vector_entry_point="envs.vector:QuarterCarSemiActiveVectorEnv",
             max_episode_steps=1000,  # 10 s at the default 100 Hz control rate (the env's episode_duration)
             kwargs={} if _damper is None else {"damper_params": _damper},
         )
