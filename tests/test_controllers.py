@@ -132,7 +132,7 @@ def _a_w(controller, seed=5):
 def test_skyhook_beats_passive_medium_on_comfort(fmap):
     """Same class C road at 72 km/h. The continuous skyhook and an on-off skyhook whose "on"
     state is tuned to 1500 N s/m ride better than the fixed medium valve; the on-off law
-    switching to the damper's hardest rebound (~5.7 kN s/m) does not (README: results)."""
+    switching to the damper's hardest rebound (~5.7 kN s/m) does not."""
     medium = _a_w(Passive(0.5))
     assert _a_w(SkyhookContinuous(fmap, c_sky=2.0 * np.sqrt(18e3 * 310.0))) < 0.97 * medium
     assert _a_w(Skyhook(fmap, Limits(100.0, 1500.0))) < medium
