@@ -49,6 +49,7 @@ from numba.core.errors import TypingError
 from scipy.optimize import brentq
 
 from . import _kernels as k
+from .compiled import CompiledDamper
 from .elements import disc_valve_flow, orifice_flow, orifice_transition_pressure, plate_compliance
 from .parameters import (ATMOSPHERIC_PRESSURE, OVERTRAVEL, CircularHoles, DamperParameters, ParameterError, RectangularHoles, preset,
                          validate)
@@ -57,6 +58,7 @@ __all__ = [
     "DEFAULT_MAX_SUBSTEP",
     "Damper",
     "DynamicDamper",
+    "HydraulicDamper",
     "LinearDamper",
     "QuasiStaticDamper",
     "FIDELITIES",
@@ -473,8 +475,9 @@ def _check_step_inputs(model: "Damper", position: float, velocity: float, dt: fl
         )
 
 
-class _Hydraulic(Damper):
-    """Shared state handling of the two hydraulic fidelities."""
+class HydraulicDamper(Damper):
+    """Shared state handling of the two hydraulic fidelities (:class:`DynamicDamper`,
+    :class:`QuasiStaticDamper`); :meth:`compiled` gives a host their compiled step."""
 
     fidelity = ""
 
@@ -521,13 +524,18 @@ class _Hydraulic(Damper):
         self._P = self._packed[:k.P_SIZE]
         self._T = self._packed[k.P_SIZE:].reshape(k.N_TABLES, k.T_ROWS, n)
 
-    def copy(self) -> "_Hydraulic":
+    def copy(self) -> "HydraulicDamper":
         """An independent copy with the same state; the parameters and tables (immutable,
         about 0.5 MB) are shared, so a batch of copies costs a state row each."""
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new._S = self._S.copy()
         return new
+
+    def compiled(self) -> CompiledDamper:
+        """The compiled step and the arrays it works on, for a host's own loop
+        (:mod:`damper.compiled`); stepping them steps this damper."""
+        return CompiledDamper(self._step, self._S, self._packed, self._P, self._T, self.fidelity)
 
     @property
     def position_limits(self) -> tuple[float, float]:
@@ -649,7 +657,7 @@ class _Hydraulic(Damper):
                 "reserve": float(P[k.P_NUTOT] - S[k.S_NUR] - S[k.S_NUC])}
 
 
-class DynamicDamper(_Hydraulic):
+class DynamicDamper(HydraulicDamper):
     """Hydraulic twin-tube damper with compressible oil: chamber pressures are states.
 
     The oil contents of R and C are integrated by extrapolated implicit Euler (one step of
@@ -681,6 +689,39 @@ class DynamicDamper(_Hydraulic):
 
     _failure = "no convergence even with 2^8 times the substeps"
 
+    def rates(self, position: float, velocity: float, rebound_content: float, compression_content: float,
+              opening: float, command: float = 0.0) -> tuple[float, float, float, float]:
+        """The model as an ODE, for a host that integrates it with its own solver.
+
+        The states are the oil contents of R and C (their volumes at ambient pressure, as
+        :meth:`oil_content` gives them) and the lagged valve opening; the stroke is the host's.
+        The same equation of state, gas law, network and rod force as :meth:`step`.
+
+        Parameters
+        ----------
+        position, velocity : float
+            Stroke [m] and its rate [m/s].
+        rebound_content, compression_content : float
+            Oil contents of R and C [m^3].
+        opening : float
+            Lagged valve opening [-] (clipped to [0, 1] for the flows).
+        command : float
+            Valve command [-], which the opening follows with its first-order lag.
+
+        Returns
+        -------
+        (float, float, float, float)
+            Rod force [N], d(content of R)/dt and d(content of C)/dt [m^3/s], d(opening)/dt [1/s].
+        """
+        P, T = self._P, self._T
+        p_r = k.oil_pressure(rebound_content, P[k.P_VR0] - P[k.P_AR] * position, P)[0]
+        p_c = k.oil_pressure(compression_content, P[k.P_VC0] + P[k.P_AP] * position, P)[0]
+        p_e = k.gas_pressure(P[k.P_NUTOT] - rebound_content - compression_content, P)[0]
+        flows = k.network_flows_at(p_r, p_c, p_e, min(max(opening, 0.0), 1.0), P, T)
+        q_rc, q_ce, q_re = flows[0], flows[2], flows[8]  # content flows R -> C, C -> E, R -> E
+        force = k.rod_force(p_r, p_c, velocity, P)[0]
+        return force, -q_rc - q_re, q_rc - q_ce, (command - opening) / P[k.P_SA_TAU]
+
     def _check_stroke(self, position: float, velocity: float, dt: float) -> None:
         P, x0 = self._P, float(self._S[k.S_X])
         turn = k.stroke_turn(x0, position, velocity, dt)
@@ -697,7 +738,7 @@ class DynamicDamper(_Hydraulic):
         )
 
 
-class QuasiStaticDamper(_Hydraulic):
+class QuasiStaticDamper(HydraulicDamper):
     """Hydraulic twin-tube damper with incompressible oil: algebraic flow balance.
 
     The same network as :class:`DynamicDamper`, but the chamber pressures follow from the

@@ -26,9 +26,8 @@ from llvmlite import ir  # noqa: E402
 from numba import njit, types  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
 
-import damper._kernels as _damper_kernels  # noqa: E402
-from damper._kernels import (P_MAX_SUBSTEP, P_TABLE_N, S_X, dynamic_step, quasi_static_step,  # noqa: E402
-                             stroke_keeps_chambers, stroke_turn)
+from damper.compiled import (MAX_SUBSTEP, POSITION, SOURCE_FILES, TABLE_NODES, dynamic_step,  # noqa: E402
+                             quasi_static_step, stroke_keeps_chambers, stroke_turn)
 
 KIND_DYNAMIC, KIND_QUASI_STATIC, KIND_LINEAR = 0, 1, 2
 ERR_NONE, ERR_TYRE, ERR_DAMPER, ERR_STROKE = 0, 1, 2, 3
@@ -117,11 +116,11 @@ def _call_step(typingctx, function, model, data):
     return types.void(types.int64, types.int64, types.int64), codegen
 
 
-def _source_fingerprint(*modules) -> int:
-    """A number that changes whenever the source of one of ``modules`` changes."""
+def _source_fingerprint(*files: Path) -> int:
+    """A number that changes whenever one of the source ``files`` changes."""
     digest = hashlib.sha256()
-    for module in modules:
-        digest.update(Path(module.__file__).read_bytes())
+    for path in files:
+        digest.update(Path(path).read_bytes())
     return int.from_bytes(digest.digest()[:7], "little")
 
 
@@ -182,9 +181,9 @@ def _define_run_steps(dependencies: int):
                     if kind != KIND_LINEAR:
                         s = set_of[c]
                         P = params[s]
-                        T = tables[s, :, :, :int(P[P_TABLE_N])]
+                        T = tables[s, :, :, :int(P[TABLE_NODES])]
                         if kind == KIND_DYNAMIC:
-                            f = dynamic_step(states[c], P, T, x_mid, v_mid, h, u, P[P_MAX_SUBSTEP])
+                            f = dynamic_step(states[c], P, T, x_mid, v_mid, h, u, P[MAX_SUBSTEP])
                         else:
                             f = quasi_static_step(states[c], P, T, x_mid, v_mid, h, u)
                     else:
@@ -194,7 +193,7 @@ def _define_run_steps(dependencies: int):
                         error[c] = ERR_DAMPER
                         error_x[c] = x_mid
                         if kind == KIND_DYNAMIC:  # the state still holds the step's start
-                            turn = stroke_turn(states[c][S_X], x_mid, v_mid, h)
+                            turn = stroke_turn(states[c][POSITION], x_mid, v_mid, h)
                             if not stroke_keeps_chambers(turn, params[set_of[c]]):
                                 error[c] = ERR_STROKE
                                 error_x[c] = turn
@@ -257,4 +256,4 @@ def _define_run_steps(dependencies: int):
     return run_steps
 
 
-run_steps = _define_run_steps(_source_fingerprint(_damper_kernels))
+run_steps = _define_run_steps(_source_fingerprint(*SOURCE_FILES))

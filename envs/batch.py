@@ -32,8 +32,8 @@ import mujoco
 import numpy as np
 
 from damper import LinearDamper
-from damper._kernels import N_TABLES, T_ROWS
-from damper.models import QuasiStaticDamper, _Hydraulic
+from damper import HydraulicDamper, QuasiStaticDamper
+from damper.compiled import N_TABLES, TABLE_ROWS
 
 from . import _batch_kernels as kern
 from .roads import RoadProfile
@@ -199,7 +199,7 @@ def copies(car: QuarterCar, n: int) -> list[QuarterCar]:
 def _kind(damper) -> int:
     if isinstance(damper, QuasiStaticDamper):
         return kern.KIND_QUASI_STATIC
-    if isinstance(damper, _Hydraulic):
+    if isinstance(damper, HydraulicDamper):
         return kern.KIND_DYNAMIC
     if isinstance(damper, LinearDamper):
         return kern.KIND_LINEAR
@@ -341,7 +341,7 @@ class BatchDrive:
         self._kind = kind
         if kind == kern.KIND_LINEAR:
             self._states = self._params = np.zeros((1, 1))
-            self._tables = np.zeros((1, N_TABLES, T_ROWS, 1))
+            self._tables = np.zeros((1, N_TABLES, TABLE_ROWS, 1))
             self._set_of = np.zeros(n, dtype=np.int64)
             self._lin_p = np.array([[c.damper.rebound_coefficient, c.damper.compression_coefficient,
                                      c.damper.soft_ratio, math.exp(-h / c.damper.time_constant)] for c in batch.cars])
@@ -349,15 +349,16 @@ class BatchDrive:
         else:
             # one row of state per car; parameters and tables once per distinct damper
             sets: dict[bytes, int] = {}
-            self._set_of = np.array([sets.setdefault(c.damper._P.tobytes(), len(sets)) for c in batch.cars])
+            handles = [c.damper.compiled() for c in batch.cars]
+            self._set_of = np.array([sets.setdefault(h.parameters.tobytes(), len(sets)) for h in handles])
             first_of = {s: c for c, s in reversed(list(enumerate(self._set_of.tolist())))}
-            dampers = [batch.cars[first_of[s]].damper for s in range(len(sets))]
-            n_max = max(d._T.shape[2] for d in dampers)
-            self._params = np.array([d._P for d in dampers])
-            self._tables = np.zeros((len(dampers), N_TABLES, T_ROWS, n_max))
-            for s, d in enumerate(dampers):
-                self._tables[s, :, :, :d._T.shape[2]] = d._T
-            self._states = np.zeros((n, dampers[0]._S.size))
+            distinct = [handles[first_of[s]] for s in range(len(sets))]
+            n_max = max(h.tables.shape[2] for h in distinct)
+            self._params = np.array([h.parameters for h in distinct])
+            self._tables = np.zeros((len(distinct), N_TABLES, TABLE_ROWS, n_max))
+            for s, h in enumerate(distinct):
+                self._tables[s, :, :, :h.tables.shape[2]] = h.tables
+            self._states = np.zeros((n, distinct[0].state.size))
             self._lin_p = self._lin_s = np.zeros((1, 4))
         for shard in batch.shards:
             shard.reset()
@@ -390,7 +391,7 @@ class BatchDrive:
         else:
             local = damper.copy()
             local.reset(0.0, 0.0, command)
-            self._states[c] = local._S
+            self._states[c] = local.compiled().state
             self.force[c] = local.force
         shard, local = batch.shard_of(c)
         k, j = shard.where(local)
@@ -566,7 +567,7 @@ class BatchDrive:
                            "damper's travel)")
             else:
                 damper = self.batch.cars[c].damper
-                lo, hi = damper.position_limits if isinstance(damper, _Hydraulic) else (-math.inf, math.inf)
+                lo, hi = damper.position_limits if isinstance(damper, HydraulicDamper) else (-math.inf, math.inf)
                 if not lo <= value <= hi:
                     message = (f"car {c}: damper position {value:.4g} m is outside its admissible range "
                                f"[{lo:.3g}, {hi:.3g}] m {where} (the suspension bottomed out through its bump stop "

@@ -37,8 +37,8 @@ import mujoco
 import numpy as np
 
 from damper import Damper, DynamicDamper
-from damper._kernels import O_PR
-from damper.models import _Hydraulic
+from damper import HydraulicDamper
+from damper.compiled import PRESSURES
 
 from .roads import RoadProfile
 from .vehicle import GRAVITY, SUSPENSION_LENGTH, VehicleParameters, build_model, static_layout, vehicle_preset
@@ -144,7 +144,7 @@ class QuarterCar:
         self.damper = DynamicDamper() if damper is None else damper
         if not isinstance(self.damper, Damper):
             raise TypeError(f"damper must be a damper model (e.g. damper.DynamicDamper()), got {self.damper!r}")
-        if isinstance(self.damper, _Hydraulic):
+        if isinstance(self.damper, HydraulicDamper):
             # the stop must be in its stiff stage before the damper reaches its end
             half = 0.5 * self.damper.params.geometry.stroke
             s, stops = self.vehicle.suspension, self.vehicle.bump_stops
@@ -178,6 +178,12 @@ class QuarterCar:
     def timestep(self) -> float:
         """Physics step h [s]."""
         return float(self.model.opt.timestep)
+
+    @property
+    def tyre_contact_gap(self) -> float:
+        """Wheel position [m] at which the tyre touches a road at height 0: the tyre's
+        compression is ``gap + z_road - z_wheel``."""
+        return self._tyre_gap
 
     @property
     def static_tyre_force(self) -> float:
@@ -354,7 +360,7 @@ class Drive:
         self._time, self._zr, self._vr = t, zr, vr
         self._inputs = (zr.tolist(), z_step.tolist(), vr.tolist())
         car.reset(float(command))
-        self._record_p = record_pressures and isinstance(car.damper, _Hydraulic)
+        self._record_p = record_pressures and isinstance(car.damper, HydraulicDamper)
         self._log, self._log_p, self._commands = array("d"), array("d"), array("d")
         self._force = car.damper.force
         self._loop_constants = self._constants()
@@ -370,15 +376,16 @@ class Drive:
         h = car.timestep
         damper = car.damper
         # the damper's compiled step on its arrays when it has one: no wrapper per step
-        if isinstance(damper, _Hydraulic):
-            kernel, state, packed = damper._step, damper._S, damper._packed
+        if isinstance(damper, HydraulicDamper):
+            handle = damper.compiled()
+            kernel, state, packed = handle.kernel, handle.state, handle.packed
         else:
             kernel, state, packed = None, None, None
         return (m, d, h, 0.5 * h, d.qpos, d.qvel, d.qacc, d.ctrl, int(car._jb), int(car._jw), int(car._vb),
                 int(car._vw), car._a_damper, car._a_tyre, d.mocap_pos[car._mocap], m.tendon_lengthspring[car._tyre],
                 car.vehicle.tyre.rate, car.vehicle.tyre.damping, car.vehicle.tyre.radius, car._tyre_gap,
                 mujoco.mj_step, kernel, state, packed,
-                damper.step, self._record_p, damper._S if self._record_p else None, O_PR)
+                damper.step, self._record_p, state if self._record_p else None, PRESSURES["rebound"])
 
     @property
     def time(self) -> float:

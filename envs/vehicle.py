@@ -28,6 +28,7 @@ __all__ = [
     "GRAVITY",
     "SUSPENSION_LENGTH",
     "VehicleParameters",
+    "vehicle_from_dict",
     "build_model",
     "load_vehicle",
     "static_layout",
@@ -112,10 +113,12 @@ class VehicleParameters:
 
     def replace(self, **changes: Any) -> "VehicleParameters":
         """A validated copy with dotted fields changed, e.g. ``replace(**{"masses.sprung": 400})``."""
-        return _from_dict(replace_dotted(self, changes, "vehicle"), "replace()")
+        return vehicle_from_dict(replace_dotted(self, changes, "vehicle"), "replace()")
 
 
-def _from_dict(data: Any, source: str) -> VehicleParameters:
+def vehicle_from_dict(data: Any, source: str) -> VehicleParameters:
+    """Build and validate :class:`VehicleParameters` from a nested dict (as a TOML file holds
+    it); every problem is one :class:`damper.ParameterError` prefixed by ``source``."""
     vehicle = build_parameters(VehicleParameters, data, source)
     problems = []
     stops = vehicle.bump_stops
@@ -147,7 +150,7 @@ def load_vehicle(path: str | Path) -> VehicleParameters:
     path = Path(path)
     data = read_toml(path, "vehicle parameter file")
     data.setdefault("name", path.stem)
-    return _from_dict(data, str(path))
+    return vehicle_from_dict(data, str(path))
 
 
 def vehicle_preset_names() -> list[str]:
@@ -209,7 +212,7 @@ def build_spec(vehicle: VehicleParameters, damper_static_force: float = 0.0) -> 
     import dataclasses
 
     # parameter sets built in code get the same checks as files
-    vehicle = _from_dict(dataclasses.asdict(vehicle), f"vehicle '{vehicle.name}'")
+    vehicle = vehicle_from_dict(dataclasses.asdict(vehicle), f"vehicle '{vehicle.name}'")
     spec = mujoco.MjSpec.from_file(str(model_path("quarter_car.xml")))
     layout = static_layout(vehicle, damper_static_force)
     spec.option.timestep = vehicle.simulation.timestep

@@ -24,7 +24,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from damper import DynamicDamper, LinearDamper, QuasiStaticDamper
-from damper import _kernels as k
 from envs import QuarterCar, iso8608_road
 from envs.batch import BatchDrive, CarBatch, copies
 from envs.vehicle import GRAVITY, SUSPENSION_LENGTH
@@ -102,8 +101,9 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
 
     States: body and wheel position and velocity (from static equilibrium), the oil contents
     of the rebound and compression chambers and the lagged valve opening (command 0). The
-    damper's flows come from the same element laws as the simulator's damper
-    (``damper._kernels``: chamber equation of state, gas spring, valve network, rod force);
+    damper's force and flows are the simulator's damper's own, written as an ODE
+    (:meth:`damper.DynamicDamper.rates`: chamber equation of state, gas spring, valve network,
+    rod force);
     the car's forces are those of ``models/quarter_car.xml`` (spring, two-stage bump stops,
     a tyre that only pushes with its damping, gravity).
 
@@ -120,12 +120,12 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
     v = car.vehicle
     local = damper.copy()
     local.reset(0.0, 0.0, 0.0)
-    S, P, T = local._S, local._P, local._T
-    nu0 = (float(S[k.S_NUR]), float(S[k.S_NUC]))
+    contents = local.oil_content()
+    nu0 = (contents["rebound"], contents["compression"])
     m_s, m_u = v.masses.sprung, v.masses.unsprung
     k_s, k_t, c_t, radius = v.suspension.spring_rate, v.tyre.rate, v.tyre.damping, v.tyre.radius
     free = car.layout.suspension_free_length
-    gap = car._tyre_gap
+    gap = car.tyre_contact_gap
     stops = v.bump_stops
     c_travel, r_travel = v.suspension.compression_travel, v.suspension.rebound_travel
     x0, level = float(road.distance[0]), float(road.height_at(road.distance[0]))
@@ -140,11 +140,7 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
     def rhs(t, y):
         zb, zw, vb, vw, nur, nuc, opening = y
         x, rel = zb - zw, vb - vw
-        pr, _, _ = k.oil_pressure(nur, P[k.P_VR0] - P[k.P_AR] * x, P)
-        pc, _, _ = k.oil_pressure(nuc, P[k.P_VC0] + P[k.P_AP] * x, P)
-        pe, _, _ = k.gas_pressure(P[k.P_NUTOT] - nur - nuc, P)
-        qrc, _, qce = k.network_flows_at(pr, pc, pe, min(max(opening, 0.0), 1.0), P, T)[:3]
-        force, _ = k.rod_force(pr, pc, rel, P)
+        force, d_nur, d_nuc, d_opening = local.rates(x, rel, nur, nuc, opening)
         length = SUSPENSION_LENGTH + x
         spring = k_s * (length - free)  # tension pulls body and wheel together
         stop = 0.0
@@ -161,7 +157,7 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
         pull = spring + stop + force  # all act along the suspension, tension positive
         ab = (-pull - m_s * GRAVITY) / m_s
         aw = (pull + tyre - m_u * GRAVITY) / m_u
-        return [vb, vw, ab, aw, -qrc, qrc - qce, -opening / P[k.P_SA_TAU]]
+        return [vb, vw, ab, aw, d_nur, d_nuc, d_opening]
 
     # static equilibrium of this model (the simulator's bodies start there)
     t_eval = 1e-3 * np.arange(int(round(duration / 1e-3)))

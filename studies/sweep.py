@@ -58,10 +58,10 @@ class SweepPlan:
     def bases(self):
         """The damper and vehicle parameter sets the cases start from."""
         from damper.parameters import from_dict
-        from envs.vehicle import _from_dict
+        from envs.vehicle import vehicle_from_dict
 
         damper = preset() if self.damper_base is None else from_dict(self.damper_base, "sweep base damper")
-        vehicle = vehicle_preset() if self.vehicle_base is None else _from_dict(self.vehicle_base,
+        vehicle = vehicle_preset() if self.vehicle_base is None else vehicle_from_dict(self.vehicle_base,
                                                                                  "sweep base vehicle")
         return damper, vehicle
 
