@@ -467,3 +467,36 @@ def test_a_held_opening_starts_newton_from_the_linearised_orifice(params):
     tolerance = 2e3 * (d._P[k.P_AR] + d._P[k.P_AP])
     assert np.abs(f_held - f_moving).max() < tolerance
     assert abs(ev_held - ev_moving) < 0.05 * ev_moving
+
+
+def test_the_compiled_handle_steps_the_damper(params):
+    """A host stepping the compiled kernel on the handle's arrays steps the damper itself, bit
+    for bit as :meth:`step` does (the simulator and the batch engine rely on it)."""
+    from damper.compiled import PRESSURES, STATE_SIZE
+
+    a, b = DynamicDamper(params), DynamicDamper(params)
+    handle = b.compiled()
+    assert handle.state.size == STATE_SIZE and handle.fidelity == "dynamic"
+    for i in range(1, 200):
+        t = 1e-3 * i
+        x, v = 0.02 * math.sin(20 * t), 0.4 * math.cos(20 * t)
+        assert handle.kernel(handle.state, handle.packed, x, v, 1e-3, 0.3) == a.step(x, v, 1e-3, 0.3)
+    assert b.force == a.force and b.pressures["rebound"] == handle.state[PRESSURES["rebound"]]
+
+
+def test_rates_are_the_ode_the_step_integrates(params):
+    """The damper as an ODE (:meth:`DynamicDamper.rates`): at the damper's state its force is
+    the step's, and its content rates are what a very short step does to the contents (the
+    step's own change over 10 us, a first-order difference: within 1 % of the flow)."""
+    d = DynamicDamper(params)
+    sine_run(d, 0.02, 3.0, cycles=1, command=0.4)
+    x, v, dt = float(d._S[k.S_X]), float(d._S[k.S_V]), 1e-5
+    c = d.oil_content()
+    force, d_r, d_c, d_u = d.rates(x, v, c["rebound"], c["compression"], d.command_opening, 0.4)
+    assert force == pytest.approx(d.force, rel=1e-9)
+    d.step(x + v * dt, v, dt, 0.4)
+    after = d.oil_content()
+    scale = abs(d_r) + abs(d_c)
+    assert (after["rebound"] - c["rebound"]) / dt == pytest.approx(d_r, abs=0.01 * scale)
+    assert (after["compression"] - c["compression"]) / dt == pytest.approx(d_c, abs=0.01 * scale)
+    assert d_u == pytest.approx((0.4 - d.command_opening) / params.semi_active.time_constant, abs=1e-6)
