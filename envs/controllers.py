@@ -683,15 +683,19 @@ class PreviewLQR(_LinearModelLaw):
         self._preview_names = names
         self.feedback_gain, self.preview_gain = self._gains()
 
-    def _gains(self) -> tuple[np.ndarray, np.ndarray]:
-        """``K_x`` (4,) and ``K_w`` (n,) of the augmented discrete LQR."""
+    def sampled_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """The car over one control period with the force and the current period's road
+        velocity held, state ``y = [x, w_0]``: ``y+ = Phi y + Gamma F`` and the period's cost
+        ``y' Q y + 2 F N' y + R F^2`` (exact sampling, Van Loan 1978)."""
         a, b, e = self.car.matrices()
         q, n, r = self.cost.matrices(self.car)
-        # the car and the road velocity of the current period (held, as the force): y = [x, w_0]
         a_y = np.zeros((5, 5))
         a_y[:4, :4], a_y[:4, 4] = a, e
-        phi, gamma, q_y, n_y, r_d = _sampled_cost(a_y, np.append(b, 0.0), np.pad(q, ((0, 1), (0, 1))),
-                                                  np.append(n, 0.0), r, self.period)
+        return _sampled_cost(a_y, np.append(b, 0.0), np.pad(q, ((0, 1), (0, 1))), np.append(n, 0.0), r, self.period)
+
+    def _gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """``K_x`` (4,) and ``K_w`` (n,) of the augmented discrete LQR."""
+        phi, gamma, q_y, n_y, r_d = self.sampled_model()
         size = 4 + self.steps
         a_z = np.zeros((size, size))
         a_z[:4, :5] = phi[:4]

@@ -142,7 +142,7 @@ def test_skyhook_beats_passive_medium_on_comfort(fmap):
 
 from scipy.linalg import solve_continuous_lyapunov  # noqa: E402
 
-from envs.controllers import (ClippedLQR, PreviewLQR, RideCost, _sampled_cost, lqr_gain,  # noqa: E402
+from envs.controllers import (ClippedLQR, PreviewLQR, RideCost, lqr_gain,  # noqa: E402
                               model_based_controllers)
 from envs.linear import LinearQuarterCar  # noqa: E402
 from envs.roads import default_event, event_road  # noqa: E402
@@ -214,13 +214,8 @@ def test_preview_gain_lowers_the_linear_cars_cost(semi_active_map):
     """The sampled linear car on a white-noise road velocity, simulated: the feed-forward on
     the road ahead lowers the cost the law minimises (a wrong register would not)."""
     law = PreviewLQR(vehicle_preset(), semi_active_map, 20.0)
-    a, b, e = law.car.matrices()
-    q, n, r = law.cost.matrices(law.car)
     # the car with the current period's road velocity held, y = [x, w_0], force held
-    a_y = np.zeros((5, 5))
-    a_y[:4, :4], a_y[:4, 4] = a, e
-    phi, gamma, q_y, n_y, r_d = _sampled_cost(a_y, np.append(b, 0.0), np.pad(q, ((0, 1), (0, 1))),
-                                              np.append(n, 0.0), r, law.period)
+    phi, gamma, q_y, n_y, r_d = law.sampled_model()
     w = np.random.default_rng(1).standard_normal(4000 + law.steps)
     costs = []
     for preview_gain in (np.zeros(law.steps), law.preview_gain):
