@@ -846,6 +846,16 @@ def _run_bench(args) -> int:
     return 0
 
 
+def _version() -> str:
+    """The installed distribution's version (``qcar-ride``), or ``unknown`` outside an install."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("qcar-ride")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``qcar`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(
@@ -853,6 +863,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Ride-and-handling studies with a physics-based hydraulic twin-tube damper "
                     "(Hou et al., 2011). Units on the command line: mm, Hz, m/s, N s/m; SI inside.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _ride_parser(sub)
     _bump_parser(sub)

@@ -176,3 +176,12 @@ def test_valve_that_never_opens_gives_null_in_summary(params, tmp_path):
 def test_run_dyno_rejects_bad_arguments(params, kwargs, message):
     with pytest.raises(ValueError, match=message):
         run_dyno(params, fidelity="linear", **kwargs)
+
+
+def test_qcar_version_is_the_installed_distribution_s(capsys):
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"qcar {version('qcar-ride')}"
