@@ -8,7 +8,50 @@ import math
 import os
 from pathlib import Path
 
-__all__ = ["CsvAppender", "StudyWriter", "finite_or_none", "write_json"]
+__all__ = ["CsvAppender", "HISTORY_COLUMNS", "StudyWriter", "finite_or_none", "history_name", "write_history",
+           "write_json"]
+
+HISTORY_COLUMNS = (
+    ("time_s", "time"), ("road_height_m", "road_height"), ("road_velocity_m_s", "road_velocity"),
+    ("body_position_m", "body_position"), ("body_velocity_m_s", "body_velocity"),
+    ("body_acceleration_m_s2", "body_acceleration"), ("wheel_position_m", "wheel_position"),
+    ("wheel_velocity_m_s", "wheel_velocity"), ("wheel_acceleration_m_s2", "wheel_acceleration"),
+    ("stroke_m", "stroke"), ("stroke_velocity_m_s", "stroke_velocity"), ("damper_force_N", "damper_force"),
+    ("tyre_force_N", "tyre_force"), ("contact", "contact"), ("command", "command"),
+)
+"""Columns of a time-history file and the :class:`envs.simulator.RunResult` field of each; the
+chamber pressures follow as ``p_rebound_Pa``, ``p_compression_Pa``, ``p_reserve_Pa`` when the
+run recorded them."""
+
+
+def history_name(*parts) -> str:
+    """A file name for a case's time history: its parts joined, only letters, digits, ``.``
+    and ``_`` kept (``("class C", 80.0)`` -> ``class_C_80.csv``)."""
+    text = "_".join(f"{p:g}" if isinstance(p, float) else str(p) for p in parts)
+    slug = "".join(c if c.isalnum() or c == "." else "_" for c in text)
+    return "_".join(filter(None, slug.split("_"))) + ".csv"
+
+
+def write_history(run, path: Path) -> Path:
+    """One run's time histories as a tidy CSV (a row per physics step, SI units in the column
+    names), written through a temporary file so a reader never sees half of it.
+
+    CSV rather than a binary format: it needs no extra dependency and every tool reads it; a
+    20 s run at 1 kHz is about 3 MB.
+    """
+    import numpy as np
+
+    columns = [np.asarray(getattr(run, field), dtype=float) for _, field in HISTORY_COLUMNS]
+    header = [name for name, _ in HISTORY_COLUMNS]
+    for chamber in ("rebound", "compression", "reserve"):
+        if chamber in run.pressures:
+            columns.append(np.asarray(run.pressures[chamber], dtype=float))
+            header.append(f"p_{chamber}_Pa")
+    path = Path(path)
+    tmp = path.with_suffix(".csv.tmp")
+    np.savetxt(tmp, np.column_stack(columns), delimiter=",", header=",".join(header), comments="", fmt="%.9g")
+    os.replace(tmp, path)
+    return path
 
 
 class CsvAppender:
@@ -65,19 +108,30 @@ class StudyWriter:
     pass for this run's.
     """
 
-    def __init__(self, out_dir: Path, columns: list[str], figures: tuple[str, ...] = ()) -> None:
+    def __init__(self, out_dir: Path, columns: list[str], figures: tuple[str, ...] = (),
+                 histories: bool = False) -> None:
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         for name in ("results.csv", "summary.json", *figures):
             (self.out_dir / name).unlink(missing_ok=True)
+        # each case's time histories in histories/; a previous run's are removed either way
+        folder = self.out_dir / "histories"
+        for old in folder.glob("*.csv"):
+            old.unlink()
+        self.histories = folder if histories else None
+        if self.histories is not None:
+            self.histories.mkdir(exist_ok=True)
         self.columns = list(columns)
         self.rows: list[dict] = []
         self._csv = CsvAppender(self.out_dir / "results.csv", self.columns)
 
-    def add(self, row: dict) -> None:
-        """Record one finished case (written and flushed at once)."""
+    def add(self, row: dict, run=None, *name_parts) -> None:
+        """Record one finished case (written and flushed at once), and with ``histories`` its
+        run's time histories as ``histories/<name_parts>.csv``."""
         self.rows.append(row)
         self._csv.rows([[row[c] for c in self.columns]])
+        if self.histories is not None and run is not None:
+            write_history(run, self.histories / history_name(*name_parts))
 
     def finish(self, summary: dict, figures=(), interrupted: bool = False, error: str | None = None) -> list[Path]:
         """Close the CSV, write ``summary`` (plus ``interrupted`` and ``error``) and each figure.

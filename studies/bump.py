@@ -12,6 +12,7 @@ import numpy as np
 from damper import DamperParameters, make_damper
 from envs import EVENTS, QuarterCar, default_event, envelope, event_road, vehicle_preset
 from envs.metrics import event_metrics, international_roughness_index, lift_off, vdv, weighted, working_space
+from envs.simulator import RunResult
 from envs.vehicle import VehicleParameters
 
 from ._output import StudyWriter
@@ -46,6 +47,7 @@ class BumpCase:
     body_acceleration: np.ndarray = field(repr=False)
     tyre_force: np.ndarray = field(repr=False)
     stroke: np.ndarray = field(repr=False)
+    run: RunResult | None = field(default=None, repr=False)  # all its time histories
 
     def row(self) -> dict:
         return {"event": self.event, "height_mm": 1e3 * self.height, "length_m": self.length,
@@ -110,7 +112,7 @@ def run_bump(
             figures["peak_compression_force_N"] = float(run.damper_force.min())
             case = BumpCase(event=kind, height=event.height, length=event.length, speed=speed, figures=figures,
                             time=run.time, body_acceleration=run.body_acceleration, tyre_force=run.tyre_force,
-                            stroke=run.stroke)
+                            stroke=run.stroke, run=run)
             out.append(case)
             if on_case is not None:
                 on_case(case)
@@ -140,11 +142,11 @@ def plot_bump(cases: list[BumpCase], axes=None):
 class BumpWriter(StudyWriter):
     """``results.csv`` a row per finished case; ``summary.json`` and ``bump.png`` at the end."""
 
-    def __init__(self, out_dir: Path) -> None:
-        super().__init__(out_dir, COLUMNS, ("bump.png",))
+    def __init__(self, out_dir: Path, histories: bool = False) -> None:
+        super().__init__(out_dir, COLUMNS, ("bump.png",), histories)
 
     def case(self, case: BumpCase) -> None:
-        self.add(case.row())
+        self.add(case.row(), case.run, case.event, 1e3 * case.height, "mm", 3.6 * case.speed, "km_h")
 
     def finish(self, cases: list[BumpCase] | None, settings: dict, interrupted: bool = False,
                error: str | None = None) -> list[Path]:

@@ -221,6 +221,12 @@ def _run_dyno(args) -> int:
     return 0
 
 
+def _add_histories_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--histories", action="store_true",
+                   help="also write each case's time histories (body and wheel motion, stroke, forces, pressures; "
+                        "a row per physics step, SI units) as histories/<case>.csv, each as its case finishes")
+
+
 def _ride_parser(sub) -> None:
     p = sub.add_parser(
         "ride", help="the main job: comfort and road holding over a hump and ISO roads B, C, D",
@@ -238,6 +244,7 @@ def _ride_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the random roads (reproducible)")
     p.add_argument("--out", type=Path, default=Path("results/ride"), metavar="DIR",
                    help="output folder (created if missing)")
+    _add_histories_option(p)
     p.set_defaults(run=_run_ride)
 
 
@@ -247,7 +254,7 @@ def _run_ride(args) -> int:
     damper_params = _load_damper(args)
     vehicle = _load_vehicle(args)
     _check_out(args.out)
-    writer = RideWriter(args.out)
+    writer = RideWriter(args.out, args.histories)
     started = time.perf_counter()
     result, files = _stream(writer, lambda: run_ride(
         vehicle, damper_params, fidelity=args.fidelity, duration=args.duration, seed=args.seed,
@@ -329,6 +336,7 @@ def _bump_parser(sub) -> None:
                    help="event length [m] for every event; default: each event's own")
     p.add_argument("--out", type=Path, default=Path("results/bump"), metavar="DIR",
                    help="output folder (created if missing)")
+    _add_histories_option(p)
     p.set_defaults(run=_run_bump)
 
 
@@ -338,7 +346,7 @@ def _run_bump(args) -> int:
     damper_params = _load_damper(args)
     vehicle = _load_vehicle(args)
     _check_out(args.out)
-    writer = BumpWriter(args.out)
+    writer = BumpWriter(args.out, args.histories)
     settings = {"events": args.events, "speeds_km_h": args.speeds, "height_mm": args.height,
                 "length_m": args.length, "fidelity": args.fidelity, "vehicle": vehicle.name,
                 "damper": damper_params.name, "contact_length_m": args.contact_length}
@@ -385,6 +393,7 @@ def _road_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the random roads (reproducible)")
     p.add_argument("--out", type=Path, default=Path("results/road"), metavar="DIR",
                    help="output folder (created if missing)")
+    _add_histories_option(p)
     p.set_defaults(run=_run_road)
 
 
@@ -394,7 +403,7 @@ def _run_road(args) -> int:
     damper_params = _load_damper(args)
     vehicle = _load_vehicle(args)
     _check_out(args.out)
-    writer = RoadWriter(args.out)
+    writer = RoadWriter(args.out, args.histories)
     settings = {"classes": args.classes, "speeds_km_h": args.speeds, "duration_s": args.duration,
                 "seed": args.seed, "fidelity": args.fidelity, "vehicle": vehicle.name, "damper": damper_params.name,
                 "contact_length_m": args.contact_length}

@@ -17,6 +17,7 @@ import numpy as np
 from damper import DamperParameters, make_damper
 from envs import QuarterCar, default_event, envelope, event_road, iso8608_road, vehicle_preset
 from envs.metrics import international_roughness_index, ride_summary, weighted
+from envs.simulator import RunResult
 from envs.vehicle import VehicleParameters
 
 from ._output import StudyWriter
@@ -62,6 +63,7 @@ class RideCase:
     body_acceleration: np.ndarray = field(repr=False)
     weighted_acceleration: np.ndarray = field(repr=False)
     tyre_force: np.ndarray = field(repr=False)
+    run: RunResult | None = field(default=None, repr=False)  # all its time histories
 
     def row(self) -> dict:
         """One tidy CSV row: units in the column names."""
@@ -147,7 +149,8 @@ def run_ride(
         iri = international_roughness_index(road.distance[driven], road.height[driven])
         case = RideCase(name=name, road=road.name, speed=speed, iri=iri, figures=figures, time=run.time,
                         body_acceleration=run.body_acceleration,
-                        weighted_acceleration=weighted(run.body_acceleration, run.dt), tyre_force=run.tyre_force)
+                        weighted_acceleration=weighted(run.body_acceleration, run.dt), tyre_force=run.tyre_force,
+                        run=run)
         out.append(case)
         if on_case is not None:
             on_case(case)
@@ -198,11 +201,11 @@ COLUMNS = ["case", "road", "speed_km_h", "iri_m_km", "a_w_m_s2", "vdv_m_s1_75", 
 class RideWriter(StudyWriter):
     """``results.csv`` a row per finished case; ``summary.json`` and ``ride.png`` at the end."""
 
-    def __init__(self, out_dir: Path) -> None:
-        super().__init__(out_dir, COLUMNS, ("ride.png",))
+    def __init__(self, out_dir: Path, histories: bool = False) -> None:
+        super().__init__(out_dir, COLUMNS, ("ride.png",), histories)
 
     def case(self, case: RideCase) -> None:
-        self.add(case.row())
+        self.add(case.row(), case.run, case.name, 3.6 * case.speed, "km_h")
 
     def finish(self, result: RideResult | None, interrupted: bool = False, error: str | None = None) -> list[Path]:
         summary = result.summary() if result is not None else {"cases": self.rows}

@@ -14,6 +14,7 @@ from damper import DamperParameters
 from envs import ISO8608_CLASSES, envelope, iso8608_road
 from envs.batch import BatchDrive, CarBatch, copies
 from envs.metrics import international_roughness_index, ride_summary
+from envs.simulator import RunResult
 from envs.vehicle import VehicleParameters
 
 from ._output import StudyWriter
@@ -36,6 +37,7 @@ class RoadCase:
     frequency: np.ndarray = field(repr=False)
     acceleration_psd: np.ndarray = field(repr=False)
     tyre_load_psd: np.ndarray = field(repr=False)
+    run: RunResult | None = field(default=None, repr=False)  # all its time histories
 
     def row(self) -> dict:
         f = self.figures
@@ -94,7 +96,7 @@ def run_road(
             iri = international_roughness_index(road.distance[driven], road.height[driven])
             case = RoadCase(road_class=str(cls).upper(), speed=speed, iri=iri,
                             figures=ride_summary(run, car.vehicle, skip=_SKIP), frequency=f,
-                            acceleration_psd=pa, tyre_load_psd=pf)
+                            acceleration_psd=pa, tyre_load_psd=pf, run=run)
             out.append(case)
             if on_case is not None:
                 on_case(case)
@@ -145,11 +147,11 @@ class RoadWriter(StudyWriter):
     """``results.csv`` a row per finished case; ``summary.json``, ``road_psd.png`` and
     ``road_speed.png`` at the end."""
 
-    def __init__(self, out_dir: Path) -> None:
-        super().__init__(out_dir, COLUMNS, ("road_psd.png", "road_speed.png"))
+    def __init__(self, out_dir: Path, histories: bool = False) -> None:
+        super().__init__(out_dir, COLUMNS, ("road_psd.png", "road_speed.png"), histories)
 
     def case(self, case: RoadCase) -> None:
-        self.add(case.row())
+        self.add(case.row(), case.run, "class", case.road_class, 3.6 * case.speed, "km_h")
 
     def finish(self, cases: list[RoadCase] | None, settings: dict, interrupted: bool = False,
                error: str | None = None) -> list[Path]:

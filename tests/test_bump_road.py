@@ -88,3 +88,26 @@ def test_bad_study_settings_are_one_line_errors(args, message, tmp_path, capsys)
     assert code == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def test_histories_are_the_runs_time_histories(tmp_path):
+    """``--histories`` writes each case's run, a row per physics step, whose figures are the
+    case's own (the peak tyre-load dip and stroke in results.csv come from these samples)."""
+    import csv
+
+    import numpy as np
+
+    out = tmp_path / "bump"
+    assert main(["bump", "--events", "step", "--speeds", "30", "--histories", "--out", str(out)]) == 0
+    (path,) = sorted((out / "histories").glob("*.csv"))
+    assert path.name == "step_100_mm_30_km_h.csv"
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    assert {"time_s", "stroke_m", "tyre_force_N", "damper_force_N", "p_compression_Pa"} <= set(data.dtype.names)
+    assert np.allclose(np.diff(data["time_s"]), 1e-3)  # the physics step of the preset
+    with open(out / "results.csv") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert float(row["min_tyre_load_N"]) == pytest.approx(data["tyre_force_N"].min(), rel=1e-8)
+    assert float(row["peak_rebound_force_N"]) == pytest.approx(data["damper_force_N"].max(), rel=1e-8)
+    # a second run into the same folder without the option leaves none of the first's behind
+    assert main(["bump", "--events", "step", "--speeds", "30", "--out", str(out)]) == 0
+    assert list((out / "histories").glob("*.csv")) == []
