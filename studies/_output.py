@@ -37,7 +37,7 @@ def write_history(run, path: Path) -> Path:
     names), written through a temporary file so a reader never sees half of it.
 
     CSV rather than a binary format: it needs no extra dependency and every tool reads it; a
-    20 s run at 1 kHz is about 3 MB.
+    20 s run at 1 kHz is about 4 MB.
     """
     import numpy as np
 
