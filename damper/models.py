@@ -349,10 +349,6 @@ def _pack_control_valve(params: DamperParameters, P: np.ndarray) -> None:
     P[k.P_CV_INV_A2_SOFT] = cv.soft_area**-2
     P[k.P_CV_OPENING] = cv.opening_pressure
     P[k.P_CV_CD_SQRT] = cv.discharge_coefficient * math.sqrt(2.0 / oil.density)
-    if not np.isfinite(P[k.P_CV:k.P_SIZE]).all():
-        raise ParameterError(f"parameters '{params.name}': control_valve: an area is outside what double precision "
-                             f"can evaluate (hard_area = {cv.hard_area!r}, soft_area = {cv.soft_area!r}, "
-                             f"hard_bleed_area = {cv.hard_bleed_area!r}, soft_bleed_area = {cv.soft_bleed_area!r} m^2)")
 
 
 def pack_parameters(params: DamperParameters) -> np.ndarray:

@@ -32,19 +32,18 @@ def _float_list(unit: str):
 
 
 def _command_list(text: str) -> list[float]:
-    """Valve commands, each in [0, 1] (0 hardest, 1 softest), none repeated."""
+    """Valve commands, each in [0, 1] (0 hardest, 1 softest), none repeated: the text read as
+    numbers, then the dyno's own check (:func:`studies.dyno._command_list`)."""
+    from studies.dyno import _command_list as check_commands
+
     try:
         values = [float(s) for s in text.replace(",", " ").split()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not a list of numbers in [0, 1]") from None
-    if not values:
-        raise argparse.ArgumentTypeError("empty list of commands")
-    bad = [v for v in values if not 0.0 <= v <= 1.0]
-    if bad:
-        raise argparse.ArgumentTypeError(f"{bad[0]!r} must be in [0, 1] (0 hardest, 1 softest)")
-    if len(set(values)) != len(values):
-        raise argparse.ArgumentTypeError(f"'{text}': a command is repeated")
-    return values
+    try:
+        return check_commands(values)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _positive(unit: str):
