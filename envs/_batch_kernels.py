@@ -30,8 +30,8 @@ from numba.extending import intrinsic  # noqa: E402
 from qcar.damper.compiled import (MAX_SUBSTEP, POSITION, SOURCE_FILES, TABLE_NODES, dynamic_step,  # noqa: E402
                                   linear_step, quasi_static_step, stroke_keeps_chambers, stroke_turn)
 
-# KIND_EXTERNAL: a damper with no compiled step (a Python Damper); single car only: the loop
-# stops at each damper sample for the caller to step it (see EXT_*)
+# KIND_EXTERNAL: a damper with no compiled step (a Python Damper); single vehicle only: the
+# loop stops before a physics step for the caller to step every damper that asked (see EXT_*)
 KIND_DYNAMIC, KIND_QUASI_STATIC, KIND_LINEAR, KIND_EXTERNAL = 0, 1, 2, 3
 ERR_NONE, ERR_TYRE, ERR_DAMPER, ERR_STROKE = 0, 1, 2, 3
 # a failed car's error row: the offending value (compression, mid-step stroke or turn), the
@@ -115,6 +115,14 @@ def _source_fingerprint(*files: Path) -> int:
     return int.from_bytes(digest.digest()[:7], "little")
 
 
+@njit(cache=True, nogil=True, _nrt=False)
+def _stop_vehicle(alive, c, group):
+    """Stop car ``c`` and the other corners of its vehicle (cars ``group * g ... + group - 1``)."""
+    first = c - c % group
+    for other in range(first, min(first + group, alive.size)):
+        alive[other] = False
+
+
 def _define_run_steps(dependencies: int):
     """The loop, compiled with the damper kernels inlined into it and cached on disk.
 
@@ -125,8 +133,8 @@ def _define_run_steps(dependencies: int):
     """
 
     @njit(cache=True, nogil=True, _nrt=False)
-    def run_steps(steps, chunk, h, mj_step, model_ptr, data_ptr, fields, per_model, jb, jw, ib, iw, ad,
-                  at, ts, mz, kind, states, params, tables, set_of, command, series, zr, zm, vr,
+    def run_steps(steps, chunk, h, mj_step, model_ptr, data_ptr, fields, per_model, group, jb, cb, jw, ib, iw,
+                  ad, at, ts, mz, kind, states, params, tables, set_of, command, series, zr, zm, vr,
                   column, count, k_t, c_t, radius, gap, force, a_rel, a_wheel, alive, error, error_x, external,
                   scratch, log, log_u, log_p, record, p0):
         """Up to ``steps`` physics steps of a shard's live cars; returns the steps taken.
@@ -137,6 +145,13 @@ def _define_run_steps(dependencies: int):
         data and model arrays (``DATA_FIELDS``, ``MODEL_FIELDS``), read and written element by
         element; ``ts[j]`` is car ``j``'s tyre tendon in its model and ``mz[j]`` the index of its
         road body's height in the data's ``mocap_pos`` (-1: none, as in a batch's models).
+
+        A "car" is one suspension corner: its body side is ``sum_m cb[j, m] q[jb[j, m]]`` over
+        the joints ``jb[j]`` (a quarter car: its body's slide joint, coefficient 1; a full
+        car's corner: heave, pitch and roll with the small-angle lever arms ``1, -x_i, y_i``),
+        velocities and accelerations alike over the dofs ``ib[j]``; its wheel is the slide
+        joint ``jw[j]`` (dof ``iw[j]``). The cars ``group * g ... group * g + group - 1`` are
+        one vehicle: when one of them fails, all of them stop.
 
         The valve command is ``command[c]``, held, or with ``series`` the road input's own row
         ``zr``'s companion ``series[col, c]`` (a command per step). ``record`` logs each sample
@@ -157,6 +172,7 @@ def _define_run_steps(dependencies: int):
                 if alive[c] and column[c] >= chunk:
                     return step
             # before mj_step: each car's damper at mid-step, its actuators and its road
+            asked = False
             for c in range(n):
                 if not alive[c]:
                     continue
@@ -165,9 +181,12 @@ def _define_run_steps(dependencies: int):
                 col = column[c]
                 q = fields[k, FIELD_QPOS]
                 qd = fields[k, FIELD_QVEL]
-                zb = _load(q, jb[j])
+                zb = cb[j, 0] * _load(q, jb[j, 0])
+                vb = cb[j, 0] * _load(qd, ib[j, 0])
+                for m in range(1, jb.shape[1]):
+                    zb += cb[j, m] * _load(q, jb[j, m])
+                    vb += cb[j, m] * _load(qd, ib[j, m])
                 zw = _load(q, jw[j])
-                vb = _load(qd, ib[j])
                 vw = _load(qd, iw[j])
                 x = zb - zw
                 v = vb - vw
@@ -185,7 +204,8 @@ def _define_run_steps(dependencies: int):
                             ext[EXT_STROKE] = x_mid
                             ext[EXT_VELOCITY] = v_mid
                             ext[EXT_FLAG] = EXT_ASKED
-                            return step
+                            asked = True
+                            continue
                         ext[EXT_FLAG] = 0.0
                         f = ext[EXT_FORCE]
                     elif kind != KIND_LINEAR:
@@ -199,7 +219,7 @@ def _define_run_steps(dependencies: int):
                     else:
                         f = linear_step(states[c], params[set_of[c]], x_mid, v_mid, h, u)
                     if f != f:
-                        alive[c] = False
+                        _stop_vehicle(alive, c, group)
                         error[c] = ERR_DAMPER
                         error_x[c, ERRX_VALUE] = x_mid
                         error_x[c, ERRX_STROKE] = x
@@ -215,7 +235,7 @@ def _define_run_steps(dependencies: int):
                 compression = gap[c] + zr[col, c] - zw
                 if compression > 0.0:
                     if compression >= radius[c]:
-                        alive[c] = False
+                        _stop_vehicle(alive, c, group)
                         error[c] = ERR_TYRE
                         error_x[c, ERRX_VALUE] = compression
                         error_x[c, ERRX_STROKE] = x
@@ -246,6 +266,8 @@ def _define_run_steps(dependencies: int):
                 row[7] = v
                 row[8] = f
                 row[9] = tyre
+            if asked:  # every external damper's sample is asked for at once; the step is redone
+                return step
             for k in range(model_ptr.size):
                 for c in range(k * per_model, min((k + 1) * per_model, n)):
                     if alive[c]:
@@ -258,7 +280,9 @@ def _define_run_steps(dependencies: int):
                 k = c // per_model
                 j = c % per_model
                 acc = fields[k, FIELD_QACC]
-                ab = _load(acc, ib[j])
+                ab = cb[j, 0] * _load(acc, ib[j, 0])
+                for m in range(1, ib.shape[1]):
+                    ab += cb[j, m] * _load(acc, ib[j, m])
                 aw = _load(acc, iw[j])
                 a_rel[c] = ab - aw
                 a_wheel[c] = aw

@@ -32,12 +32,11 @@ import mujoco
 import numpy as np
 
 from qcar.damper import HydraulicDamper
-from qcar.damper.compiled import LP_DECAY, LP_DT, LP_TIME_CONSTANT, N_TABLES, TABLE_ROWS
 from qcar.parameter_files import finite_positive
 
 from . import _batch_kernels as kern
 from .roads import RoadProfile, road_input
-from .simulator import (RECORD, QuarterCar, RunResult, _check_commands, _real, _step_count,
+from .simulator import (RECORD, QuarterCar, RunResult, _check_commands, _real, _step_count, pack_dampers,
                         kernel_kind)
 from .vehicle import GRAVITY, INTEGRATORS, build_spec
 
@@ -155,6 +154,9 @@ class _Shard:
         joint = mujoco.mjtObj.mjOBJ_JOINT
         self.jb, self.jw = ids(joint, "body_z", "jnt_qposadr"), ids(joint, "wheel_z", "jnt_qposadr")
         self.ib, self.iw = ids(joint, "body_z", "jnt_dofadr"), ids(joint, "wheel_z", "jnt_dofadr")
+        # the car step's body side: one joint per car, coefficient 1
+        self.body_joints, self.body_dofs = self.jb[:, None].copy(), self.ib[:, None].copy()
+        self.body_coefs = np.ones((per, 1))
         self.ad = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
         self.at = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
         self.ts = ids(mujoco.mjtObj.mjOBJ_TENDON, "tyre")
@@ -344,24 +346,7 @@ class BatchDrive:
         # per car, parameters and tables once per distinct damper
         kind = batch.kind
         self._kind = kind
-        sets: dict[bytes, int] = {}
-        handles = [c.damper.compiled() for c in batch.cars]
-        self._set_of = np.array([sets.setdefault(h.parameters.tobytes(), len(sets)) for h in handles])
-        first_of = {s: c for c, s in reversed(list(enumerate(self._set_of.tolist())))}
-        distinct = [handles[first_of[s]] for s in range(len(sets))]
-        self._params = np.array([h.parameters for h in distinct])
-        if kind == kern.KIND_LINEAR:
-            self._tables = np.zeros((1, 1, 1, 1))
-            # the lag's decay over the step, set before the threads share the rows (the kernel
-            # would write it on the first step)
-            for row in self._params:
-                row[LP_DT], row[LP_DECAY] = h, math.exp(-h / row[LP_TIME_CONSTANT])
-        else:
-            n_max = max(h.tables.shape[2] for h in distinct)
-            self._tables = np.zeros((len(distinct), N_TABLES, TABLE_ROWS, n_max))
-            for s, h in enumerate(distinct):
-                self._tables[s, :, :, :h.tables.shape[2]] = h.tables
-        self._states = np.zeros((n, distinct[0].state.size))
+        self._set_of, self._params, self._tables, self._states = pack_dampers([c.damper for c in batch.cars], kind, h)
         for shard in batch.shards:
             shard.reset()
             # padding cars of a shard's last model rest at equilibrium under their gas force
@@ -512,8 +497,8 @@ class BatchDrive:
             return arr[a:z] if arr.shape[0] == n else arr
 
         b = self.batch
-        args = (kern.MJ_STEP, shard.model_ptr[k0:k1], shard.data_ptr[k0:k1], shard.fields[k0:k1], per, shard.jb,
-                shard.jw, shard.ib, shard.iw, shard.ad, shard.at, shard.ts, shard.mz, self._kind,
+        args = (kern.MJ_STEP, shard.model_ptr[k0:k1], shard.data_ptr[k0:k1], shard.fields[k0:k1], per, 1,
+                shard.body_joints, shard.body_coefs, shard.jw, shard.body_dofs, shard.iw, shard.ad, shard.at, shard.ts, shard.mz, self._kind,
                 self._states[a:z], self._params, self._tables, self._set_of[a:z], self._command[a:z],
                 kern.NO_SERIES,
                 self._zr[:, a:z], self._zm[:, a:z], self._vr[:, a:z], column, count, b.k_t[a:z], b.c_t[a:z],

@@ -228,7 +228,7 @@ class FullCarLayout:
     suspension_free_extension: tuple[float, ...]  # spring free length minus design length [m]
 
 
-def full_car_layout(car: FullCarParameters, damper_static_force: float = 0.0) -> FullCarLayout:
+def full_car_layout(car: FullCarParameters, damper_static_force: float | tuple = 0.0) -> FullCarLayout:
     """Static equilibrium: the springs' free lengths that hold the body at its design position.
 
     The body's weight splits by the lever rule between the axles (front ``m_s g b / L``, rear
@@ -240,32 +240,46 @@ def full_car_layout(car: FullCarParameters, damper_static_force: float = 0.0) ->
     Parameters
     ----------
     car : FullCarParameters
-    damper_static_force : float
-        Each damper's rod force at rest at mid-stroke [N], tension positive (the gas force).
+    damper_static_force : float or sequence of 4 floats
+        Each damper's rod force at rest at mid-stroke [N], tension positive (the gas force);
+        one for all, or one per corner in :data:`CORNERS` order.
     """
     m, a, L = car.body.mass, car.body.cg_to_front_axle, car.geometry.wheelbase
     b = L - a
+    forces = _per_corner(damper_static_force)
     loads, hubs, deflections, free = [], [], [], []
-    for corner in CORNERS:
+    for corner, static_force in zip(CORNERS, forces):
         axle = car.axle(corner)
         load = m * GRAVITY * (b if corner[0] == "f" else a) / (2 * L)
         deflection = (load + axle.unsprung_mass * GRAVITY) / car.tyre.rate
         loads.append(load)
         deflections.append(deflection)
         hubs.append(car.tyre.radius - deflection)
-        free.append((load + damper_static_force) / axle.spring_rate)
+        free.append((load + static_force) / axle.spring_rate)
     return FullCarLayout(tuple(loads), tuple(hubs), tuple(deflections), tuple(free))
 
 
-def build_full_car_model(car: FullCarParameters, *, damper_static_force: float = 0.0,
+def _per_corner(value) -> tuple[float, ...]:
+    """One float per corner from one for all or a sequence of four (each finite)."""
+    values = (value,) * len(CORNERS) if isinstance(value, (int, float)) else tuple(value)
+    if len(values) != len(CORNERS):
+        raise ValueError(f"damper_static_force: {len(values)} values; give one, or one per corner {CORNERS}")
+    for corner, v in zip(CORNERS, values):
+        if not math.isfinite(v):
+            raise ValueError(f"damper_static_force[{corner}] = {v!r} N must be finite")
+    return tuple(float(v) for v in values)
+
+
+def build_full_car_model(car: FullCarParameters, *, damper_static_force: float | tuple = 0.0,
                          suspension_damping: float = 0.0) -> mujoco.MjModel:
     """Compile ``models/full_car.xml`` with the car's numbers, at static equilibrium.
 
     Parameters
     ----------
     car : FullCarParameters
-    damper_static_force : float
-        Each damper's rod force at rest at mid-stroke [N], tension positive (the gas force).
+    damper_static_force : float or sequence of 4 floats
+        Each damper's rod force at rest at mid-stroke [N], tension positive (the gas force),
+        one for all or one per corner.
     suspension_damping : float
         A linear viscous damper on each corner's stroke [N s/m], as MuJoCo tendon damping of
         the ``suspension_<corner>`` tendons (for the linear tests and studies; the hydraulic
@@ -275,7 +289,7 @@ def build_full_car_model(car: FullCarParameters, *, damper_static_force: float =
                                suspension_damping=suspension_damping).compile()
 
 
-def build_full_car_spec(car: FullCarParameters, *, damper_static_force: float = 0.0,
+def build_full_car_spec(car: FullCarParameters, *, damper_static_force: float | tuple = 0.0,
                         suspension_damping: float = 0.0) -> mujoco.MjSpec:
     """The editable model of :func:`build_full_car_model` (an ``MjSpec``)."""
     if not isinstance(car, FullCarParameters):

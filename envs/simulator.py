@@ -37,7 +37,7 @@ import mujoco
 import numpy as np
 
 from qcar.damper import Damper, DynamicDamper, HydraulicDamper, LinearDamper, QuasiStaticDamper
-from qcar.damper.compiled import PRESSURES
+from qcar.damper.compiled import LP_DECAY, LP_DT, LP_TIME_CONSTANT, N_TABLES, PRESSURES, TABLE_ROWS
 from qcar.parameter_files import finite_positive
 
 from . import _batch_kernels as kern
@@ -142,16 +142,9 @@ class QuarterCar:
         self.damper = DynamicDamper() if damper is None else damper
         if not isinstance(self.damper, Damper):
             raise TypeError(f"damper must be a damper model (e.g. qcar.damper.DynamicDamper()), got {self.damper!r}")
-        if isinstance(self.damper, HydraulicDamper):
-            # the stop must be in its stiff stage before the damper reaches its end
-            half = 0.5 * self.damper.params.geometry.stroke
-            s, stops = self.vehicle.suspension, self.vehicle.bump_stops
-            for key, travel in (("compression_travel", s.compression_travel), ("rebound_travel", s.rebound_travel)):
-                if travel + 2.0 * stops.progressive_after > half:
-                    raise ValueError(
-                        f"vehicle suspension.{key} = {travel!r} m plus twice bump_stops.progressive_after = "
-                        f"{stops.progressive_after!r} m exceeds the damper's half stroke {half!r} m: the damper "
-                        "would reach its end before the bump stop stiffens")
+        s, stops = self.vehicle.suspension, self.vehicle.bump_stops
+        check_damper_travel(self.damper, s.compression_travel, s.rebound_travel, stops.progressive_after,
+                            "suspension")
         self.damper.reset()
         self._static_damper_force = float(self.damper.force)
         self.model = build_model(self.vehicle, self._static_damper_force)
@@ -174,10 +167,75 @@ class QuarterCar:
         self._tyre_gap = float(m.tendon_lengthspring[self._tyre, 0])
         self.reset()
 
+    corner_names = ("",)
+    """The suspension corners (one, unnamed)."""
+
+    @property
+    def dampers(self) -> list[Damper]:
+        """The car's dampers, one per corner: ``[damper]``."""
+        return [self.damper]
+
     @property
     def timestep(self) -> float:
         """Physics step h [s]."""
         return float(self.model.opt.timestep)
+
+    def _corners(self) -> Corners:
+        m = self.model
+        joint = m.jnt_qposadr.dtype  # the batch's joint indices are MuJoCo's own arrays
+
+        def index(value, dtype=np.int64) -> np.ndarray:
+            return np.array([int(value)], dtype=dtype)
+
+        tyre = self.vehicle.tyre
+        return Corners(index(self._jb, joint)[:, None], np.ones((1, 1)), index(self._vb, joint)[:, None],
+                       index(self._jw, joint), index(self._vw, joint), index(self._a_damper), index(self._a_tyre),
+                       index(self._tyre), index(3 * self._mocap + 2), np.array([self._tyre_gap]),
+                       np.array([tyre.rate]), np.array([tyre.damping]), np.array([tyre.radius]))
+
+    def _drive_inputs(self, road, start: float | None, speed: float, t: np.ndarray) -> tuple:
+        """(start, road height, rate, the height MuJoCo's step sees), one column per corner."""
+        if not isinstance(road, RoadProfile):
+            raise TypeError(f"road must be a RoadProfile (see qcar.envs.roads), got {type(road).__name__}")
+        h = self.timestep
+        x0 = float(road.distance[0]) if start is None else _real("start", start)
+        need = x0 + speed * (t[-1] + h)
+        if not (road.distance[0] <= x0 and need <= road.distance[-1] + 1e-9):
+            raise ValueError(f"road '{road.name}' covers {road.distance[0]:g} ... {road.distance[-1]:g} m; "
+                             f"{t.size * h:g} s at {speed:g} m/s from {x0:g} m needs up to {need:g} m")
+        rk4 = self.vehicle.simulation.integrator == "RK4"
+        zr, vr, z_step = road_input(road, x0, speed, float(road.height_at(x0)), t, h, rk4)
+        return x0, zr[:, None], vr[:, None], z_step[:, None]
+
+    def _command(self, command) -> np.ndarray:
+        """The valve command of one hold, checked."""
+        command = _real("command", command)
+        if not 0.0 <= command <= 1.0:
+            raise ValueError(f"command = {command!r} must be in [0, 1]")
+        return np.array([command])
+
+    def _command_series(self, command, n: int) -> np.ndarray:
+        """A run's commands, one per physics step (a column per corner), checked."""
+        commands = np.broadcast_to(np.asarray(command, dtype=float), (n,)) if np.ndim(command) == 0 else \
+            np.asarray(command, dtype=float)
+        if commands.shape != (n,):
+            raise ValueError(f"command has {commands.size} values; this run has {n} physics steps")
+        _check_commands(commands)
+        return commands[:, None]
+
+    def _result(self, drive: "Drive", rec: np.ndarray, commands: np.ndarray, pr: np.ndarray | None) -> "RunResult":
+        n = rec.shape[1]
+        rec = rec[0]
+        return RunResult(
+            time=drive._time[:n].copy(), road_height=drive._zr[:n, 0].copy(), road_velocity=drive._vr[:n, 0].copy(),
+            body_position=rec[:, 0], body_velocity=rec[:, 2], body_acceleration=rec[:, 4],
+            wheel_position=rec[:, 1], wheel_velocity=rec[:, 3], wheel_acceleration=rec[:, 5], stroke=rec[:, 6],
+            stroke_velocity=rec[:, 7], damper_force=rec[:, 8], tyre_force=rec[:, 9], contact=rec[:, 9] > 0.0,
+            command=commands[0].copy(),
+            pressures={} if pr is None else {"rebound": pr[0, :, 0], "compression": pr[0, :, 1],
+                                             "reserve": pr[0, :, 2]},
+            speed=float(drive.speed), static_tyre_force=self.static_tyre_force, road_name=drive.road.name,
+        )
 
     @property
     def tyre_contact_gap(self) -> float:
@@ -190,8 +248,11 @@ class QuarterCar:
         """Static tyre load (m_s + m_u) g [N]."""
         return (self.vehicle.masses.sprung + self.vehicle.masses.unsprung) * GRAVITY
 
+    _road_type = RoadProfile
+
     def reset(self, command: float = 0.0) -> None:
         """Static equilibrium on a flat road at rest, the semi-active valve settled at ``command``."""
+        command = float(np.asarray(command).reshape(-1)[0])
         mujoco.mj_resetData(self.model, self.data)
         self.model.tendon_lengthspring[self._tyre, 0] = self._tyre_gap  # the flat road
         self.damper.reset(0.0, 0.0, command)
@@ -266,19 +327,19 @@ class QuarterCar:
         --------
         Drive : the same run advanced a few steps at a time (feedback control).
         """
-        if not isinstance(road, RoadProfile):
-            raise TypeError(f"road must be a RoadProfile (see qcar.envs.roads), got {type(road).__name__}")
-        speed, duration = finite_positive("speed", speed), finite_positive("duration", duration)
-        n = _step_count(duration, self.timestep)
-        commands = np.broadcast_to(np.asarray(command, dtype=float), (n,)) if np.ndim(command) == 0 else \
-            np.asarray(command, dtype=float)
-        if commands.shape != (n,):
-            raise ValueError(f"command has {commands.size} values; this run has {n} physics steps")
-        _check_commands(commands)
-        drive = Drive(self, road, speed, duration, command=float(commands[0]), start=start,
-                      record_pressures=record_pressures)
-        drive._advance(commands)
-        return drive.result()
+        return _run(self, road, speed, duration, command, start, record_pressures)
+
+
+def _run(car, road, speed: float, duration: float, command, start, record_pressures: bool):
+    """One :class:`Drive` of ``car`` advanced in one go (``QuarterCar.run``, ``FullCar.run``)."""
+    if not isinstance(road, car._road_type):
+        raise TypeError(f"road must be a {car._road_type.__name__} (see qcar.envs.roads), got {type(road).__name__}")
+    speed, duration = finite_positive("speed", speed), finite_positive("duration", duration)
+    commands = car._command_series(command, _step_count(duration, car.timestep))
+    first = commands[0] if commands.shape[1] > 1 else float(commands[0, 0])
+    drive = Drive(car, road, speed, duration, command=first, start=start, record_pressures=record_pressures)
+    drive._advance(commands)
+    return drive.result()
 
 
 def _step_count(duration: float, h: float) -> int:
@@ -311,68 +372,143 @@ def kernel_kind(damper: Damper) -> int:
     return kern.KIND_EXTERNAL
 
 
-class _CarLoop:
-    """One car as a batch of one for the compiled car step (:func:`qcar.envs._batch_kernels.run_steps`):
-    the car's own MuJoCo model and data, its damper's state, the drive's road input and logs."""
+@dataclass(frozen=True)
+class Corners:
+    """Where the compiled car step finds each suspension corner of one MuJoCo model, and its
+    tyre: one entry per corner (arrays of :func:`qcar.envs._batch_kernels.run_steps`).
 
-    def __init__(self, car: QuarterCar, zr: np.ndarray, z_step: np.ndarray, vr: np.ndarray, command: float,
+    ``body_joints`` and ``body_coefficients`` (corners x terms) give the body side of the
+    stroke, ``sum_m coefficient * q[joint]`` (``body_dofs`` likewise for velocities and
+    accelerations); ``wheel_joint``/``wheel_dof`` the wheel's slide joint; ``damper`` and
+    ``tyre_damping`` the actuators; ``tyre`` the tyre tendon; ``road_body`` the height index of
+    the drawn road body in ``mocap_pos`` (-1: none); ``gap`` the wheel position at which the
+    tyre touches a road at height 0 [m]; ``rate`` [N/m], ``damping`` [N s/m], ``radius`` [m].
+    """
+
+    body_joints: np.ndarray
+    body_coefficients: np.ndarray
+    body_dofs: np.ndarray
+    wheel_joint: np.ndarray
+    wheel_dof: np.ndarray
+    damper: np.ndarray
+    tyre_damping: np.ndarray
+    tyre: np.ndarray
+    road_body: np.ndarray
+    gap: np.ndarray
+    rate: np.ndarray
+    damping: np.ndarray
+    radius: np.ndarray
+
+    def stroke(self, data: mujoco.MjData, corner: int) -> float:
+        """The corner's stroke in ``data``'s current state [m]."""
+        q = data.qpos
+        body = sum(c * q[j] for c, j in zip(self.body_coefficients[corner], self.body_joints[corner]))
+        return float(body - q[self.wheel_joint[corner]])
+
+
+def pack_dampers(dampers: list, kind: int, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The compiled car step's damper arrays for ``dampers`` of one ``kind`` (``KIND_*``).
+
+    Returns ``(set_of, parameters, tables, states)``: each damper's parameter set, the
+    distinct parameter rows (and, hydraulic, passage tables, zero-padded to the longest),
+    shared by the dampers that have the same damper so a homogeneous batch keeps one set of
+    tables in cache, and a copy of every damper's state, one row each.
+    """
+    handles = [d.compiled() for d in dampers]
+    sets: dict[bytes, int] = {}
+    set_of = np.array([sets.setdefault(c.parameters.tobytes(), len(sets)) for c in handles], dtype=np.int64)
+    first_of = {s: c for c, s in reversed(list(enumerate(set_of.tolist())))}
+    distinct = [handles[first_of[s]] for s in range(len(sets))]
+    params = np.array([c.parameters for c in distinct])
+    if kind == kern.KIND_LINEAR:
+        tables = np.zeros((1, 1, 1, 1))
+        # the lag's decay over the step, set before threads share the rows (the kernel would
+        # write it on the first step)
+        for row in params:
+            row[LP_DT], row[LP_DECAY] = h, math.exp(-h / row[LP_TIME_CONSTANT])
+    elif len(distinct) == 1:
+        tables = distinct[0].tables[None]  # a view: no copy of the ~0.5 MB of tables
+    else:
+        n_max = max(c.tables.shape[2] for c in distinct)
+        tables = np.zeros((len(distinct), N_TABLES, TABLE_ROWS, n_max))
+        for s, c in enumerate(distinct):
+            tables[s, :, :, :c.tables.shape[2]] = c.tables
+    states = np.array([c.state for c in handles])
+    return set_of, params, tables, states
+
+
+def check_damper_travel(damper: Damper, compression_travel: float, rebound_travel: float, progressive_after: float,
+                        where: str) -> None:
+    """A hydraulic damper must reach its end after the bump stop has stiffened (each travel
+    plus twice the stop's soft stage within its half stroke); ``where`` prefixes the fields."""
+    if not isinstance(damper, HydraulicDamper):
+        return
+    half = 0.5 * damper.params.geometry.stroke
+    for key, travel in (("compression_travel", compression_travel), ("rebound_travel", rebound_travel)):
+        if travel + 2.0 * progressive_after > half:
+            raise ValueError(
+                f"vehicle {where}.{key} = {travel!r} m plus twice bump_stops.progressive_after = "
+                f"{progressive_after!r} m exceeds the damper's half stroke {half!r} m: the damper "
+                "would reach its end before the bump stop stiffens")
+
+
+class _CarLoop:
+    """One vehicle for the compiled car step (:func:`qcar.envs._batch_kernels.run_steps`): its
+    own MuJoCo model and data, its corners (one for the quarter car, four for the full car) as
+    the step's cars of one model, their dampers' state, the drive's road input and logs."""
+
+    def __init__(self, car, zr: np.ndarray, z_step: np.ndarray, vr: np.ndarray, command: np.ndarray,
                  record_pressures: bool) -> None:
         m, d = car.model, car.data
-        n = zr.size
-        damper = car.damper
-        self.car, self.damper, self.h = car, damper, car.timestep
-        self.kind = kind = kernel_kind(damper)
+        n, size = zr.shape
+        self.dampers = dampers = list(car.dampers)
+        self.car, self.h = car, car.timestep
+        self.corners = corners = car._corners()
+        self.names = car.corner_names
+        self.kind = kind = kernel_kind(dampers[0])
         self.record_pressures = record_pressures and kind in (kern.KIND_DYNAMIC, kern.KIND_QUASI_STATIC)
-        no_sets = np.zeros(1, dtype=np.int64)
         if kind == kern.KIND_EXTERNAL:
-            self.states = self.params = np.zeros((1, 1))
+            self.set_of = np.zeros(size, dtype=np.int64)
+            self.states = self.params = np.zeros((size, 1))
             self.tables = np.zeros((1, 1, 1, 1))
         else:
-            # views: the compiled step steps the damper's own state
-            handle = damper.compiled()
-            self.states, self.params = handle.state[None, :], handle.parameters[None, :]
-            self.tables = handle.tables[None] if handle.tables.ndim == 3 and handle.tables.size else np.zeros((1, 1, 1, 1))
-        self.command = np.array([command])
+            # the step works on copies of the dampers' states, written back after each run
+            self.set_of, self.params, self.tables, self.states = pack_dampers(dampers, kind, self.h)
+        self.command = np.array(command, dtype=float)
         self.series = np.zeros((1, 0))  # a command per step: set_series
-        self.zr, self.zm, self.vr = zr[:, None].copy(), z_step[:, None].copy(), vr[:, None].copy()
-        self.column = np.zeros(1, dtype=np.int64)
-        self.count = np.zeros(1, dtype=np.int64)
-        tyre = car.vehicle.tyre
-        self.k_t, self.c_t, self.radius = np.array([tyre.rate]), np.array([tyre.damping]), np.array([tyre.radius])
-        self.gap = np.array([car._tyre_gap])
-        self.force = np.array([float(damper.force)])
-        self.a_rel, self.a_wheel = np.zeros(1), np.zeros(1)
-        self.alive = np.ones(1, dtype=np.bool_)
-        self.error = np.zeros(1, dtype=np.int64)
-        self.error_x = np.zeros((1, 3))
-        self.external = np.zeros((1, 4))
-        self.scratch = np.zeros((1, kern.WIDTH))
-        self.log = np.zeros((1, n, kern.WIDTH))
+        self.zr, self.zm, self.vr = zr.copy(), z_step.copy(), vr.copy()
+        self.column = np.zeros(size, dtype=np.int64)
+        self.count = np.zeros(size, dtype=np.int64)
+        self.force = np.array([float(damper.force) for damper in dampers])
+        self.a_rel, self.a_wheel = np.zeros(size), np.zeros(size)
+        self.alive = np.ones(size, dtype=np.bool_)
+        self.error = np.zeros(size, dtype=np.int64)
+        self.error_x = np.zeros((size, 3))
+        self.external = np.zeros((size, 4))
+        self.scratch = np.zeros((size, kern.WIDTH))
+        self.log = np.zeros((size, n, kern.WIDTH))
         self.flat_log = self.log.reshape(-1)
-        self.log_u = np.zeros((1, n))
-        self.log_p = np.zeros((1, n, 3) if self.record_pressures else (1, 1, 3))
+        self.log_u = np.zeros((size, n))
+        self.log_p = np.zeros((size, n, 3) if self.record_pressures else (1, 1, 3))
         p0 = PRESSURES["rebound"] if self.record_pressures else -1
-
-        def index(value, dtype=np.int64) -> np.ndarray:
-            return np.array([int(value)], dtype=dtype)
-
-        joint_index = m.jnt_qposadr.dtype  # the batch's joint indices are MuJoCo's own arrays
-
         fields = np.array([[getattr(d, f).ctypes.data for f in kern.DATA_FIELDS] +
                            [getattr(m, f).ctypes.data for f in kern.MODEL_FIELDS]], dtype=np.int64)
+        c = corners
         self._args = (n, self.h, kern.MJ_STEP, np.array([m._address], dtype=np.int64),
-                      np.array([d._address], dtype=np.int64), fields, 1, index(car._jb, joint_index),
-                      index(car._jw, joint_index), index(car._vb, joint_index), index(car._vw, joint_index), index(car._a_damper), index(car._a_tyre), index(car._tyre),
-                      index(3 * car._mocap + 2), kind, self.states, self.params, self.tables, no_sets, self.command)
-        self._rest = (self.zr, self.zm, self.vr, self.column, self.count, self.k_t, self.c_t, self.radius, self.gap,
+                      np.array([d._address], dtype=np.int64), fields, size, size, c.body_joints,
+                      c.body_coefficients, c.wheel_joint, c.body_dofs, c.wheel_dof, c.damper, c.tyre_damping, c.tyre,
+                      c.road_body, kind, self.states, self.params, self.tables, self.set_of, self.command)
+        self._rest = (self.zr, self.zm, self.vr, self.column, self.count, c.rate, c.damping, c.radius, c.gap,
                       self.force, self.a_rel, self.a_wheel, self.alive, self.error, self.error_x, self.external,
                       self.scratch, self.log, self.log_u, self.log_p, True, p0)
+        self._failed_corner = 0
 
     def set_series(self, first: int, commands: np.ndarray) -> None:
-        """Commands of the steps from ``first`` on, one per step."""
+        """Commands of the steps from ``first`` on, one row per step (one column per corner,
+        or one for all)."""
         if self.series.shape[0] != self.zr.shape[0]:
-            self.series = np.zeros((self.zr.shape[0], 1))
-        self.series[first:first + commands.size, 0] = commands
+            self.series = np.zeros(self.zr.shape)
+        self.series[first:first + commands.shape[0]] = commands.reshape(commands.shape[0], -1)
 
     def run(self, steps: int, series: bool) -> None:
         """``steps`` car steps, or fewer where the car fails (:meth:`failure` says why).
@@ -382,50 +518,65 @@ class _CarLoop:
         self._series = series
         args, rest = self._args, self._rest
         u_series = self.series if series else kern.NO_SERIES
-        ext = self.external[0]
+        ext = self.external
         left = steps
-        while left > 0:
-            done = kern.run_steps(left, *args, u_series, *rest)
-            left -= done
-            if ext[kern.EXT_FLAG] == kern.EXT_ASKED:
-                u = u_series[self.column[0], 0] if series else self.command[0]
-                ext[kern.EXT_FORCE] = self.damper.step(ext[kern.EXT_STROKE], ext[kern.EXT_VELOCITY], self.h, u)
-                ext[kern.EXT_FLAG] = kern.EXT_GIVEN
-            elif not self.alive[0]:
-                break
-            elif done == 0:  # never: the drive checks its steps against the road input it holds
-                raise RuntimeError("the car step made no progress (its road input is used up)")
+        try:
+            while left > 0:
+                done = kern.run_steps(left, *args, u_series, *rest)
+                left -= done
+                if not self.alive.all():
+                    break
+                asked = np.flatnonzero(ext[:, kern.EXT_FLAG] == kern.EXT_ASKED)
+                for c in asked.tolist():
+                    self._failed_corner = c
+                    u = u_series[self.column[c], c] if series else self.command[c]
+                    ext[c, kern.EXT_FORCE] = self.dampers[c].step(ext[c, kern.EXT_STROKE], ext[c, kern.EXT_VELOCITY],
+                                                                  self.h, u)
+                    ext[c, kern.EXT_FLAG] = kern.EXT_GIVEN
+                if not asked.size and done == 0:  # never: the drive checks its steps against its road input
+                    raise RuntimeError("the car step made no progress (its road input is used up)")
+        finally:
+            if self.kind != kern.KIND_EXTERNAL:
+                for damper, state in zip(self.dampers, self.states):
+                    damper.compiled().state[:] = state
+
+    def _label(self, corner: int) -> str:
+        return f"corner {self.names[corner]}: " if len(self.names) > 1 else ""
 
     def failure(self) -> str | None:
         """Why the car stopped (without where), or None."""
-        code = int(self.error[0])
-        if code == kern.ERR_NONE:
+        failed = np.flatnonzero(self.error != kern.ERR_NONE)
+        if not failed.size:
             return None
-        value, self._stroke, v_mid = self.error_x[0].tolist()
+        c = self._failed_corner = int(failed[0])
+        code = int(self.error[c])
+        value, self._stroke, v_mid = self.error_x[c].tolist()
+        label = self._label(c)
         if code == kern.ERR_TYRE:
             self._bottomed = False
-            return (f"the tyre is compressed by {value:.3g} m, beyond its radius {self.radius[0]:g} m: the wheel "
-                    "went through the road")
+            return (f"{label}the tyre is compressed by {value:.3g} m, beyond its radius "
+                    f"{self.corners.radius[c]:g} m: the wheel went through the road")
         x_mid = self._stroke + 0.5 * self.h * v_mid
+        nan = f"{label}the damper returned a force of NaN at stroke {x_mid:.4g} m, stroke velocity {v_mid:.4g} m/s"
         if self.kind == kern.KIND_EXTERNAL:  # it answered NaN itself: stepping it again would advance it
             self._bottomed = False
-            return f"the damper returned a force of NaN at stroke {x_mid:.4g} m, stroke velocity {v_mid:.4g} m/s"
+            return nan
         # the damper's own step gives the reason (its state still holds the step's start)
         try:
-            u = self.series[self.column[0], 0] if self._series else self.command[0]
-            self.damper.step(x_mid, v_mid, self.h, float(u))
+            u = self.series[self.column[c], c] if self._series else self.command[c]
+            self.dampers[c].step(x_mid, v_mid, self.h, float(u))
         except ValueError as exc:
             self._bottomed = True
-            return str(exc)
+            return f"{label}{exc}"
         self._bottomed = False
-        return f"the damper returned a force of NaN at stroke {x_mid:.4g} m, stroke velocity {v_mid:.4g} m/s"
+        return nan
 
     def damper_failure(self, exc: ValueError) -> str:
         """Why a Python damper failed (it raised on the sample the compiled step gave it)."""
-        q = self.car.data.qpos
-        self._stroke = float(q[self.car._jb] - q[self.car._jw])
+        c = self._failed_corner
+        self._stroke = self.corners.stroke(self.car.data, c)
         self._bottomed = True
-        return str(exc)
+        return f"{self._label(c)}{exc}"
 
     def bottoming_note(self) -> str:
         """What a damper failure means for the car (after :meth:`failure`)."""
@@ -471,23 +622,14 @@ class Drive:
         Physics steps the road allows.
     """
 
-    def __init__(self, car: QuarterCar, road: RoadProfile, speed: float, duration: float, *,
-                 command: float = 0.0, start: float | None = None, record_pressures: bool = True) -> None:
-        if not isinstance(road, RoadProfile):
-            raise TypeError(f"road must be a RoadProfile (see qcar.envs.roads), got {type(road).__name__}")
+    def __init__(self, car, road, speed: float, duration: float, *, command=0.0, start: float | None = None,
+                 record_pressures: bool = True) -> None:
         speed, duration = finite_positive("speed", speed), finite_positive("duration", duration)
         h = car.timestep
         n = _step_count(duration, h)
         t = h * np.arange(n)
-        x0 = float(road.distance[0]) if start is None else _real("start", start)
-        need = x0 + speed * (t[-1] + h)
-        if not (road.distance[0] <= x0 and need <= road.distance[-1] + 1e-9):
-            raise ValueError(f"road '{road.name}' covers {road.distance[0]:g} ... {road.distance[-1]:g} m; "
-                             f"{duration:g} s at {speed:g} m/s from {x0:g} m needs up to {need:g} m")
-        command = _real("command", command)
-        _check_commands(np.array([command]))
-        rk4 = car.vehicle.simulation.integrator == "RK4"
-        zr, vr, z_step = road_input(road, x0, speed, float(road.height_at(x0)), t, h, rk4)
+        x0, zr, vr, z_step = car._drive_inputs(road, start, speed, t)
+        command = car._command(command)
         self.car, self.road, self.speed, self.start = car, road, speed, x0
         self.n_steps = n
         self._time, self._zr, self._vr = t, zr, vr
@@ -508,7 +650,8 @@ class Drive:
 
     @property
     def last(self) -> tuple:
-        """The last physics sample, in the order of :data:`RECORD` (state at the last step's start)."""
+        """The last physics sample (the first corner's), in the order of :data:`RECORD` (state at
+        the last step's start)."""
         if not self.steps_done:
             raise ValueError("no physics step taken yet")
         return tuple(self._loop.scratch[0].tolist())
@@ -519,8 +662,17 @@ class Drive:
         order of :data:`RECORD` (a view, valid up to ``10 * steps_done``)."""
         return self._loop.flat_log
 
-    def hold(self, command: float, steps: int) -> None:
-        """Advance ``steps`` physics steps with the valve command held at ``command`` in [0, 1].
+    @property
+    def last_corners(self) -> np.ndarray:
+        """The last physics sample of every corner, one row each in the order of :data:`RECORD`
+        (a view, overwritten by the next step)."""
+        if not self.steps_done:
+            raise ValueError("no physics step taken yet")
+        return self._loop.scratch
+
+    def hold(self, command, steps: int) -> None:
+        """Advance ``steps`` physics steps with the valve command held at ``command`` in [0, 1]
+        (a full car: one for all corners or one per corner).
 
         Raises
         ------
@@ -531,24 +683,21 @@ class Drive:
         """
         if isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or steps < 1:
             raise ValueError(f"steps = {steps!r} must be an integer >= 1")
-        command = _real("command", command)
-        if not 0.0 <= command <= 1.0:
-            raise ValueError(f"command = {command!r} must be in [0, 1]")
-        self._hold(command, int(steps))
+        self._hold(self.car._command(command), int(steps))
 
-    def _hold(self, command: float, steps: int) -> None:
+    def _hold(self, command, steps: int) -> None:
         """:meth:`hold` with its arguments already checked (the env's control step)."""
-        self._loop.command[0] = command
+        self._loop.command[:] = command
         self._run(steps, series=False)
 
     def _advance(self, commands: np.ndarray) -> None:
-        """One physics step per entry of ``commands`` (checked by the caller)."""
+        """One physics step per row of ``commands`` (checked by the caller)."""
         commands = np.asarray(commands, dtype=float)
         if commands.size and np.all(commands == commands[0]):
-            self._hold(float(commands[0]), commands.size)
+            self._hold(commands[0], commands.shape[0])
         elif commands.size:
             self._loop.set_series(self.steps_done, commands)
-            self._run(commands.size, series=True)
+            self._run(commands.shape[0], series=True)
 
     def _run(self, steps: int, series: bool) -> None:
         """The compiled car step, ``steps`` times; a failure becomes the drive's end."""
@@ -575,21 +724,14 @@ class Drive:
                             f"'{self.road.name}'{loop.bottoming_note()}")
             raise ValueError(self._failed) from None
 
-    def result(self) -> RunResult:
-        """Time histories of the steps taken so far (a :class:`RunResult`)."""
+    def result(self):
+        """Time histories of the steps taken so far (a :class:`RunResult`; a full car's
+        :class:`qcar.envs.full_car_simulator.FullCarResult`)."""
         n = self.steps_done
         loop = self._loop
         # views on the logs once the road is done (no copy of a long run); copies while the
         # drive can go on
         done = n == self.n_steps or self._failed is not None
-        rec = loop.log[0, :n] if done else loop.log[0, :n].copy()
-        pr = (loop.log_p[0, :n] if done else loop.log_p[0, :n].copy()) if loop.record_pressures else None
-        return RunResult(
-            time=self._time[:n].copy(), road_height=self._zr[:n].copy(), road_velocity=self._vr[:n].copy(),
-            body_position=rec[:, 0], body_velocity=rec[:, 2], body_acceleration=rec[:, 4],
-            wheel_position=rec[:, 1], wheel_velocity=rec[:, 3], wheel_acceleration=rec[:, 5], stroke=rec[:, 6],
-            stroke_velocity=rec[:, 7], damper_force=rec[:, 8], tyre_force=rec[:, 9], contact=rec[:, 9] > 0.0,
-            command=loop.log_u[0, :n].copy(),
-            pressures={} if pr is None else {"rebound": pr[:, 0], "compression": pr[:, 1], "reserve": pr[:, 2]},
-            speed=float(self.speed), static_tyre_force=self.car.static_tyre_force, road_name=self.road.name,
-        )
+        rec = loop.log[:, :n] if done else loop.log[:, :n].copy()
+        pr = (loop.log_p[:, :n] if done else loop.log_p[:, :n].copy()) if loop.record_pressures else None
+        return self.car._result(self, rec, loop.log_u[:, :n], pr)
