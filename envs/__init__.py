@@ -30,6 +30,7 @@ from .roads import (
 from .simulator import RECORD, Drive, QuarterCar, RunResult
 from .vehicle import VehicleParameters, build_model, load_vehicle, vehicle_preset, vehicle_preset_names
 from .full_car import FullCarParameters, build_full_car_model, full_car_preset, load_full_car
+from .full_car_simulator import FullCar, FullCarResult, full_car_ride_summary
 from .two_track import (
     TwoTrackRoad,
     envelope_two_track,
@@ -71,6 +72,9 @@ __all__ = [
     "vehicle_preset_names",
     "FullCarParameters",
     "build_full_car_model",
+    "FullCar",
+    "FullCarResult",
+    "full_car_ride_summary",
     "full_car_preset",
     "load_full_car",
     "TwoTrackRoad",
