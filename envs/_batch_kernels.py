@@ -146,8 +146,8 @@ def _define_run_steps(dependencies: int):
         element; ``ts[j]`` is car ``j``'s tyre tendon in its model and ``mz[j]`` the index of its
         road body's height in the data's ``mocap_pos`` (-1: none, as in a batch's models).
 
-        A "car" is one suspension corner: its body side is ``sum_m cb[j, m] q[jb[j, m]]`` over
-        the joints ``jb[j]`` (a quarter car: its body's slide joint, coefficient 1; a full
+        A "car" is one suspension corner: its body side is ``sum_m cb[c, m] q[jb[j, m]]`` over
+        the joints ``jb[j]`` with car ``c``'s own lever arms ``cb[c]`` (a quarter car: its body's slide joint, coefficient 1; a full
         car's corner: heave, pitch and roll with the small-angle lever arms ``1, -x_i, y_i``),
         velocities and accelerations alike over the dofs ``ib[j]``; its wheel is the slide
         joint ``jw[j]`` (dof ``iw[j]``). The cars ``group * g ... group * g + group - 1`` are
@@ -181,11 +181,11 @@ def _define_run_steps(dependencies: int):
                 col = column[c]
                 q = fields[k, FIELD_QPOS]
                 qd = fields[k, FIELD_QVEL]
-                zb = cb[j, 0] * _load(q, jb[j, 0])
-                vb = cb[j, 0] * _load(qd, ib[j, 0])
+                zb = cb[c, 0] * _load(q, jb[j, 0])
+                vb = cb[c, 0] * _load(qd, ib[j, 0])
                 for m in range(1, jb.shape[1]):
-                    zb += cb[j, m] * _load(q, jb[j, m])
-                    vb += cb[j, m] * _load(qd, ib[j, m])
+                    zb += cb[c, m] * _load(q, jb[j, m])
+                    vb += cb[c, m] * _load(qd, ib[j, m])
                 zw = _load(q, jw[j])
                 vw = _load(qd, iw[j])
                 x = zb - zw
@@ -280,9 +280,9 @@ def _define_run_steps(dependencies: int):
                 k = c // per_model
                 j = c % per_model
                 acc = fields[k, FIELD_QACC]
-                ab = cb[j, 0] * _load(acc, ib[j, 0])
+                ab = cb[c, 0] * _load(acc, ib[j, 0])
                 for m in range(1, ib.shape[1]):
-                    ab += cb[j, m] * _load(acc, ib[j, m])
+                    ab += cb[c, m] * _load(acc, ib[j, m])
                 aw = _load(acc, iw[j])
                 a_rel[c] = ab - aw
                 a_wheel[c] = aw

@@ -156,7 +156,6 @@ class _Shard:
         self.ib, self.iw = ids(joint, "body_z", "jnt_dofadr"), ids(joint, "wheel_z", "jnt_dofadr")
         # the car step's body side: one joint per car, coefficient 1
         self.body_joints, self.body_dofs = self.jb[:, None].copy(), self.ib[:, None].copy()
-        self.body_coefs = np.ones((per, 1))
         self.ad = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "damper")
         self.at = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "tyre_damping")
         self.ts = ids(mujoco.mjtObj.mjOBJ_TENDON, "tyre")
@@ -228,7 +227,7 @@ def _models(cars: list[QuarterCar], per: int) -> list[mujoco.MjModel]:
             parent.option.gravity = [0.0, 0.0, -GRAVITY]
             for j, (vehicle, static_force) in enumerate(key):
                 # every car at the origin: its geometry (and so its arithmetic) is that of a single car
-                parent.attach(_physics_only(build_spec(vehicle, static_force)), prefix=f"car{j}/",
+                parent.attach(physics_only(build_spec(vehicle, static_force)), prefix=f"car{j}/",
                               frame=parent.worldbody.add_frame())
             # nothing here collides or constrains (no geoms, limits or equalities): skip the
             # stages, whose results would be empty (qacc is then the unconstrained one, as in
@@ -241,7 +240,7 @@ def _models(cars: list[QuarterCar], per: int) -> list[mujoco.MjModel]:
     return models
 
 
-def _physics_only(spec: mujoco.MjSpec) -> mujoco.MjSpec:
+def physics_only(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     """The car without what only the viewer or a MuJoCo user needs (geoms, camera, light, the
     road body, the sensors and their sites): a batch is never drawn and logs its own signals,
     and MuJoCo places every body and geom of every car each step (the road bodies cost ~15 % of
@@ -251,7 +250,9 @@ def _physics_only(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     # the sensors first: they name the sites and the road body
     for element in [*spec.sensors, *spec.sites, *spec.geoms, *spec.cameras, *spec.lights]:
         spec.delete(element)
-    spec.delete(spec.body("road"))
+    road = spec.body("road")  # the quarter car's; the full car has none
+    if road is not None:
+        spec.delete(road)
     return spec
 
 
@@ -347,6 +348,7 @@ class BatchDrive:
         kind = batch.kind
         self._kind = kind
         self._set_of, self._params, self._tables, self._states = pack_dampers([c.damper for c in batch.cars], kind, h)
+        self._body_coefs = np.ones((n, 1))  # the car step's lever arms: a quarter car's body is its one joint
         for shard in batch.shards:
             shard.reset()
             # padding cars of a shard's last model rest at equilibrium under their gas force
@@ -498,7 +500,7 @@ class BatchDrive:
 
         b = self.batch
         args = (kern.MJ_STEP, shard.model_ptr[k0:k1], shard.data_ptr[k0:k1], shard.fields[k0:k1], per, 1,
-                shard.body_joints, shard.body_coefs, shard.jw, shard.body_dofs, shard.iw, shard.ad, shard.at, shard.ts, shard.mz, self._kind,
+                shard.body_joints, self._body_coefs[a:z], shard.jw, shard.body_dofs, shard.iw, shard.ad, shard.at, shard.ts, shard.mz, self._kind,
                 self._states[a:z], self._params, self._tables, self._set_of[a:z], self._command[a:z],
                 kern.NO_SERIES,
                 self._zr[:, a:z], self._zm[:, a:z], self._vr[:, a:z], column, count, b.k_t[a:z], b.c_t[a:z],

@@ -31,7 +31,7 @@ from .simulator import (Corners, Drive, RunResult, _check_commands, _real, _run,
 from .two_track import TwoTrackRoad
 from .vehicle import GRAVITY
 
-__all__ = ["FullCar", "FullCarResult", "full_car_ride_summary"]
+__all__ = ["FullCar", "FullCarResult", "full_car_ride_summary", "wheel_road_inputs"]
 
 
 @dataclass
@@ -283,7 +283,9 @@ class FullCar:
     def _corners(self) -> Corners:
         return self._corners_spec
 
-    def _drive_inputs(self, road, start: float | None, speed: float, t: np.ndarray) -> tuple:
+    def _start(self, road, start: float | None, speed: float, t: np.ndarray) -> float:
+        """The front axle's start on ``road`` [m], checked to leave the road under every wheel
+        over the steps starting at ``t``."""
         if not isinstance(road, TwoTrackRoad):
             raise TypeError(f"road must be a TwoTrackRoad (see qcar.envs.two_track), got {type(road).__name__}")
         h, wheelbase = self.timestep, self.vehicle.geometry.wheelbase
@@ -294,15 +296,11 @@ class FullCar:
             raise ValueError(f"road '{road.name}' covers {first:g} ... {last:g} m; {t.size * h:g} s at {speed:g} m/s "
                              f"with the front axle from {x0:g} m needs {x0 - wheelbase:g} (the rear axle, a "
                              f"wheelbase of {wheelbase:g} m behind) ... {need:g} m")
-        rk4 = self.vehicle.simulation.integrator == "RK4"
-        columns = []
-        for corner in CORNERS:
-            track = road.left if corner[1] == "l" else road.right
-            # one level per track, so the rear wheels meet the front wheels' road exactly
-            level = float(track.height_at(x0))
-            columns.append(road_input(track, x0 if corner[0] == "f" else x0 - wheelbase, speed, level, t, h, rk4))
-        zr, vr, z_step = (np.stack([c[k] for c in columns], axis=1) for k in range(3))
-        return x0, zr, vr, z_step
+        return x0
+
+    def _drive_inputs(self, road, start: float | None, speed: float, t: np.ndarray) -> tuple:
+        x0 = self._start(road, start, speed, t)
+        return (x0, *wheel_road_inputs(road, speed, x0, self.vehicle, t, self.timestep))
 
     def _command(self, command) -> np.ndarray:
         u = np.asarray(command, dtype=float) if not isinstance(command, (int, float)) else None
@@ -332,10 +330,17 @@ class FullCar:
 
     def _result(self, drive: Drive, rec: np.ndarray, commands: np.ndarray, pr: np.ndarray | None) -> FullCarResult:
         n = rec.shape[1]
+        return self._make_result(drive._time[:n], drive._zr[:n].T, drive._vr[:n].T, drive.speed, drive.road.name,
+                                 rec, commands, pr)
+
+    def _make_result(self, time: np.ndarray, zr: np.ndarray, vr: np.ndarray, speed: float, road_name: str,
+                     rec: np.ndarray, commands: np.ndarray, pr: np.ndarray | None) -> FullCarResult:
+        """A :class:`FullCarResult` from the car step's log ``rec`` (corners x steps x RECORD),
+        the commands (corners x steps), the pressures and the road input (corners x steps)."""
         to_body = self._to_body
         body = [to_body @ rec[:, :, k] for k in (0, 2, 4)]  # (3, n) each: heave, pitch, roll
         return FullCarResult(
-            time=drive._time[:n].copy(), road_height=drive._zr[:n].T.copy(), road_velocity=drive._vr[:n].T.copy(),
+            time=time.copy(), road_height=zr.copy(), road_velocity=vr.copy(),
             heave=body[0][0], pitch=body[0][1], roll=body[0][2], heave_velocity=body[1][0], pitch_rate=body[1][1],
             roll_rate=body[1][2], heave_acceleration=body[2][0], pitch_acceleration=body[2][1],
             roll_acceleration=body[2][2], body_position=rec[:, :, 0], body_velocity=rec[:, :, 2],
@@ -344,8 +349,28 @@ class FullCar:
             damper_force=rec[:, :, 8], tyre_force=rec[:, :, 9], contact=rec[:, :, 9] > 0.0, command=commands.copy(),
             pressures={} if pr is None else {"rebound": pr[:, :, 0], "compression": pr[:, :, 1],
                                              "reserve": pr[:, :, 2]},
-            speed=float(drive.speed), static_tyre_force=self.static_tyre_force, seat_position=self.seat_position,
-            roll_axis_depth=self.vehicle.body.cg_height, road_name=drive.road.name)
+            speed=float(speed), static_tyre_force=self.static_tyre_force, seat_position=self.seat_position,
+            roll_axis_depth=self.vehicle.body.cg_height, road_name=road_name)
+
+
+def wheel_road_inputs(road: TwoTrackRoad, speed: float, x0: float, vehicle: FullCarParameters, t: np.ndarray,
+                      h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The road as the four wheels' physics steps starting at ``t`` meet it
+    (:func:`qcar.envs.roads.road_input` per wheel), (steps, 4) each in CORNERS order: height,
+    rate and the height MuJoCo's step sees.
+
+    The front wheels are at ``x0 + speed t`` on their tracks, the rear wheels a wheelbase
+    behind on the same tracks. Each track's height at ``x0`` is subtracted (one level per
+    track, so the rear wheels meet exactly the road the front wheels met).
+    """
+    rk4 = vehicle.simulation.integrator == "RK4"
+    wheelbase = vehicle.geometry.wheelbase
+    columns = []
+    for corner in CORNERS:
+        track = road.left if corner[1] == "l" else road.right
+        level = float(track.height_at(x0))
+        columns.append(road_input(track, x0 if corner[0] == "f" else x0 - wheelbase, speed, level, t, h, rk4))
+    return tuple(np.stack([c[k] for c in columns], axis=1) for k in range(3))
 
 
 def full_car_ride_summary(run: FullCarResult, vehicle: FullCarParameters, *, skip: float = 0.0,
