@@ -15,7 +15,7 @@
                  tendons: the springs' energy is then exactly quadratic in the coordinates
                  (the linear 7-DOF ride model, energy exact), see envs/full_car.py;
   * tyre_i       spring that only pushes, on the wheel joint, with a dead band above the
-                 static tyre deflection (the road's input later, as in models/quarter_car.xml);
+                 static tyre deflection (where the road's input enters, as in models/quarter_car.xml);
   * bump_stop_i, bump_stop_progressive_i  two-stage dead-band springs on the stroke, as the
                  quarter car's;
   * anti_roll_bar_front, anti_roll_bar_rear  a torsion bar as a spring on the left-minus-right
@@ -24,10 +24,10 @@
   * damper_i     ONE actuator on each suspension tendon: the damper submodel's force enters
                  there (control = minus the rod force, tension positive), as in the quarter car;
   * tyre_damping_i  actuator on each tyre tendon, for the tyre damping in contact.
-  Sites: body_cg, driver_seat (the seat model's mount, not built yet), mount_i (the body's
+  Sites: body_cg, driver_seat (the seat model's mount), mount_i (the body's
   suspension mounts, 0.4 m above the hubs), hub_i. Gravity acts in -z.
 
-  The numbers are the full_car preset's (envs/presets/full_car.toml) at static equilibrium
+  The numbers are the full_car preset's (envs/presets/full_car/passenger_car.toml) at static equilibrium
   without dampers: each corner carries the quarter car's 310 kg (models/quarter_car.xml).
   envs/full_car.py rewrites masses, geometry, rates and timestep from a TOML preset through
   mujoco.MjSpec. The file loads as it is and opens in the viewer,
