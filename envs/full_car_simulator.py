@@ -384,7 +384,8 @@ def full_car_ride_summary(run: FullCarResult, vehicle: FullCarParameters, *, ski
     accelerations (We) with the seated person's factors into the vibration total value
     ``a_v_m_s2`` (8.2.3); SEAT (seat surface over floor, Wk). The body's pitch and roll: RMS
     and peak angle and rate. Per corner (suffix ``_fl`` ...): DLC, least tyre load, lift-off,
-    working space and the damper's dissipated power.
+    working space and the damper's dissipated power; without suffix, the worst corner's
+    (``dlc``, ``min_tyre_load_N``, lift-off, strokes; the dampers' total power).
 
     Parameters
     ----------
@@ -436,4 +437,11 @@ def full_car_ride_summary(run: FullCarResult, vehicle: FullCarParameters, *, ski
         figures.update(working_space(run.stroke[i, keep], travel.compression_travel, travel.rebound_travel))
         figures.update(damper_work(run.damper_force[i, keep], run.stroke_velocity[i, keep], dt))
         out.update({f"{key}_{corner}": value for key, value in figures.items()})
+    # the car's road holding and strokes as one figure each: the worst corner's (the sum of
+    # the dampers' power), so a full car's row has the quarter car's columns
+    worst = {"dlc": max, "min_tyre_load_N": min, "lift_off_fraction": max, "rms_stroke_m": max,
+             "std_stroke_m": max, "peak_compression_m": max, "peak_rebound_m": max, "damper_mean_power_W": sum}
+    for key, pick in worst.items():
+        out[key] = pick(out[f"{key}_{corner}"] for corner in run.corners)
+    out["mean_stroke_m"] = max((out[f"mean_stroke_m_{corner}"] for corner in run.corners), key=abs)
     return out

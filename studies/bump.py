@@ -1,7 +1,14 @@
-"""Bump study: chosen road events at chosen speeds; time histories and event figures."""
+"""Bump study: chosen road events at chosen speeds; time histories and event figures.
+
+The quarter car or the full car (:class:`qcar.envs.FullCar`): what the studies share to take
+either, by the vehicle's type (the car, its roads, its figures, the per-corner files), is here
+beside :func:`make_car`.
+"""
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -9,15 +16,22 @@ from typing import Callable, Sequence
 import numpy as np
 
 from qcar.damper import DamperParameters, make_damper
-from qcar.envs import EVENTS, QuarterCar, default_event, envelope, event_road, vehicle_preset
-from qcar.envs.metrics import event_metrics, international_roughness_index, lift_off, vdv, weighted, working_space
+from qcar.envs import EVENTS, QuarterCar, default_event, envelope, event_road, iso8608_road, vehicle_preset
+from qcar.envs.full_car import CORNERS, FullCarParameters
+from qcar.envs.full_car_simulator import FullCar, FullCarResult, full_car_ride_summary
+from qcar.envs.metrics import (event_metrics, international_roughness_index, lift_off, ride_summary, vdv, weighted,
+                               working_space)
+from qcar.envs.seat import seat_response
 from qcar.envs.simulator import RunResult
+from qcar.envs.two_track import TRACKS, TwoTrackRoad, envelope_two_track, event_two_track, iso8608_two_track
 from qcar.envs.vehicle import VehicleParameters
 from qcar.parameter_files import finite_positive
 
-from ._output import StudyWriter
+from ._output import CsvAppender, StudyWriter, history_name, write_history
 
-__all__ = ["BumpCase", "make_car", "plot_bump", "run_bump"]
+__all__ = ["BumpCase", "CORNER_FILE", "CornerWriter", "car_figures", "comfort_signal", "corner_writer", "driven_iri",
+           "felt_road", "is_full_car", "make_car", "plot_bump", "plot_bump_corners", "random_road", "road_margin",
+           "run_bump", "split_corners", "study_event_road"]
 
 _LEAD = 5.0  # m of flat road before the event
 _AFTER = 3.0  # s of running after the event
@@ -27,20 +41,180 @@ not resolved; a longer one is a stretch of road, no event (speed humps and table
 about 10 m)."""
 
 
-def make_car(vehicle: VehicleParameters | None, damper_params: DamperParameters | None, fidelity: str,
-             linear: tuple[float, float] = (1500.0, 600.0)) -> QuarterCar:
-    """The quarter car of a study: the vehicle with a damper of the given fidelity (the linear
-    one with the rebound and compression coefficients ``linear`` [N s/m])."""
+def make_car(vehicle: VehicleParameters | FullCarParameters | None, damper_params: DamperParameters | None,
+             fidelity: str, linear: tuple[float, float] = (1500.0, 600.0)) -> QuarterCar | FullCar:
+    """The car of a study: the vehicle with a damper of the given fidelity (the linear one with
+    the rebound and compression coefficients ``linear`` [N s/m]).
+
+    A :class:`qcar.envs.full_car.FullCarParameters` gives the full car, a copy of the damper
+    at each corner; anything else the quarter car (None: the ``passenger_car`` preset).
+    """
     if fidelity == "linear":
         damper = make_damper("linear", rebound_coefficient=linear[0], compression_coefficient=linear[1])
     else:
         damper = make_damper(fidelity, damper_params)
+    if isinstance(vehicle, FullCarParameters):
+        return FullCar(vehicle, damper)
     return QuarterCar(vehicle_preset() if vehicle is None else vehicle, damper)
+
+
+# ---- the full car in the studies -------------------------------------------------------
+# A full car's front axle starts a wheelbase into the road (FullCar.run's default), so its rear
+# wheels drive the road exactly where the quarter car's wheel does, and its left rear wheel
+# meets the quarter car's road: the same road, seed and event positions serve both.
+
+CORNER_FILE = "corners.csv"
+"""The full car's per-corner table beside ``results.csv``: a row per case and corner."""
+
+_FIGURE_NAMES = {"a_w_x": "a_w_x_m_s2", "a_w_y": "a_w_y_m_s2", "a_w_pitch": "a_w_pitch_rad_s2",
+                 "a_w_roll": "a_w_roll_rad_s2"}
+# full_car_ride_summary's per-axis a_w under names with their units (the tidy columns)
+
+
+def is_full_car(car) -> bool:
+    """Whether a study's car (or vehicle parameters) is the full car."""
+    return isinstance(car, (FullCar, FullCarParameters))
+
+
+def road_margin(car) -> float:
+    """Road the studies add beyond the distance a run covers [m]: 10 m, or for a full car at
+    least its wheelbase and 1 m more (its front axle starts a wheelbase ahead)."""
+    return max(10.0, car.vehicle.geometry.wheelbase + 1.0) if is_full_car(car) else 10.0
+
+
+def random_road(car, road_class: str, length: float, seed: int):
+    """An ISO 8608 road of ``length`` [m]: one profile, or for a full car two tracks at its
+    front track width whose left track is that profile (the same seed)."""
+    if is_full_car(car):
+        return iso8608_two_track(road_class, length, car.vehicle.geometry.front_track, seed=seed)
+    return iso8608_road(road_class, length, seed=seed)
+
+
+def study_event_road(car, position: float, event, length: float, track: str = "both"):
+    """A flat road of ``length`` [m] with ``event`` at ``position`` [m]; for a full car on
+    ``track`` (:data:`qcar.envs.two_track.TRACKS`: a hump across the lane on both, a pothole
+    under the left or the right wheels)."""
+    if is_full_car(car):
+        return event_two_track([(position, event, track)], length)
+    return event_road([(position, event)], length)
+
+
+def felt_road(road, contact_length: float):
+    """The road as the tyres feel it: enveloped over ``contact_length`` [m], each track of a
+    two-track road on its own; unchanged for 0 (a point contact)."""
+    if contact_length <= 0.0:
+        return road
+    return envelope_two_track(road, contact_length) if isinstance(road, TwoTrackRoad) else envelope(road, contact_length)
+
+
+def driven_iri(car, road, speed: float, duration: float) -> dict:
+    """IRI of the road the car drove [m/km]: the profile under the quarter car's wheel over
+    ``speed * duration``; for a full car (all four wheels: a wheelbase more) the lane's, the
+    mean of its two wheel paths (as road surveys report it), and each path's."""
+    if not is_full_car(car):
+        driven = road.distance <= speed * duration
+        return {"iri_m_km": international_roughness_index(road.distance[driven], road.height[driven])}
+    driven = road.distance <= car.vehicle.geometry.wheelbase + speed * duration
+    left, right = (international_roughness_index(track.distance[driven], track.height[driven])
+                   for track in (road.left, road.right))
+    return {"iri_m_km": 0.5 * (left + right), "iri_left_m_km": left, "iri_right_m_km": right}
+
+
+def comfort_signal(run) -> np.ndarray:
+    """The vertical acceleration the comfort figures weigh [m/s^2]: the quarter car's body;
+    the full car's seat surface (the floor at the driver's seat through the cushion and
+    occupant of :class:`qcar.envs.seat.SeatParameters`, as :func:`full_car_ride_summary`)."""
+    if isinstance(run, FullCarResult):
+        return seat_response(run.seat_floor_acceleration()["z"], run.dt)
+    return run.body_acceleration
+
+
+def split_corners(figures: dict) -> tuple[dict, dict]:
+    """A full-car summary (:func:`qcar.envs.full_car_simulator.full_car_ride_summary`) as its
+    seat and body figures (per-axis a_w named with units) and ``{corner: figures}``."""
+    body, corners = {}, {c: {} for c in CORNERS}
+    for key, value in figures.items():
+        corner = key.rsplit("_", 1)[-1]
+        if corner in corners:
+            corners[corner][key[: -len(corner) - 1]] = value
+        else:
+            body[_FIGURE_NAMES.get(key, key)] = value
+    return body, corners
+
+
+def car_figures(car, run, skip: float = 0.0) -> tuple[dict, dict | None]:
+    """The ride figures of a run (SI): :func:`qcar.envs.metrics.ride_summary` and None for the
+    quarter car; for the full car the seat and body figures and those per corner
+    (:func:`split_corners`)."""
+    if is_full_car(car):
+        return split_corners(full_car_ride_summary(run, car.vehicle, skip=skip))
+    return ride_summary(run, car.vehicle, skip=skip), None
+
+
+def _write_body_history(run: FullCarResult, path: Path) -> Path:
+    """The body's and the seat's time histories of a full-car run as a tidy CSV (SI units),
+    through a temporary file as :func:`qcar.studies._output.write_history`."""
+    floor = run.seat_floor_acceleration()
+    columns = {"time_s": run.time, "heave_m": run.heave, "pitch_rad": run.pitch, "roll_rad": run.roll,
+               "heave_velocity_m_s": run.heave_velocity, "pitch_rate_rad_s": run.pitch_rate,
+               "roll_rate_rad_s": run.roll_rate, "heave_acceleration_m_s2": run.heave_acceleration,
+               "pitch_acceleration_rad_s2": run.pitch_acceleration, "roll_acceleration_rad_s2": run.roll_acceleration,
+               "seat_floor_x_acceleration_m_s2": floor["x"], "seat_floor_y_acceleration_m_s2": floor["y"],
+               "seat_floor_z_acceleration_m_s2": floor["z"], "seat_surface_acceleration_m_s2": comfort_signal(run)}
+    tmp = path.with_suffix(".csv.tmp")
+    np.savetxt(tmp, np.column_stack(list(columns.values())), delimiter=",", header=",".join(columns), comments="",
+               fmt="%.9g")
+    os.replace(tmp, path)
+    return path
+
+
+class CornerWriter:
+    """The per-corner files of a full-car study beside its :class:`StudyWriter`'s:
+    ``corners.csv`` a row per case and corner, written as each case finishes, and with
+    ``--histories`` each case's time histories per corner (``<case>_fl.csv`` ..., the
+    quarter car's columns) and of the body and seat (``<case>_body.csv``)."""
+
+    def __init__(self, writer: StudyWriter, columns: list[str]) -> None:
+        self.columns = list(columns)
+        self.rows: list[dict] = []
+        self.histories = writer.histories
+        self._csv = CsvAppender(writer.out_dir / CORNER_FILE, self.columns)
+
+    @property
+    def path(self) -> Path:
+        return self._csv.path
+
+    def add(self, rows: list[dict], run: FullCarResult | None, *name_parts) -> None:
+        """Record one case's corner rows, and its histories when they are asked for."""
+        self.rows.extend(rows)
+        self._csv.rows([[row[c] for c in self.columns] for row in rows])
+        if self.histories is not None and run is not None:
+            for corner in CORNERS:
+                write_history(run.corner(corner), self.histories / history_name(*name_parts, corner))
+            _write_body_history(run, self.histories / history_name(*name_parts, "body"))
+
+    def close(self) -> None:
+        self._csv.close()
+
+
+def corner_writer(writer: StudyWriter, columns: list[str]) -> CornerWriter:
+    """A :class:`CornerWriter` beside ``writer``; should it fail, the folder's lock that
+    ``writer`` took is released before the error goes on."""
+    try:
+        return CornerWriter(writer, columns)
+    except BaseException:
+        writer._lock.release()
+        raise
 
 
 @dataclass
 class BumpCase:
-    """One event at one speed: its figures and time histories (SI units)."""
+    """One event at one speed: its figures and time histories (SI units).
+
+    For a full car ``track`` is where the event lay, ``figures`` are the seat's and the body's
+    (``body_acceleration`` is the seat surface's), ``corners`` the figures per corner and
+    ``tyre_force``, ``stroke`` have a row per corner (``(4, n)``, :data:`CORNERS` order).
+    """
 
     event: str
     height: float
@@ -51,16 +225,25 @@ class BumpCase:
     body_acceleration: np.ndarray = field(repr=False)
     tyre_force: np.ndarray = field(repr=False)
     stroke: np.ndarray = field(repr=False)
-    run: RunResult | None = field(default=None, repr=False)  # all its time histories
+    run: RunResult | FullCarResult | None = field(default=None, repr=False)  # all its time histories
+    track: str | None = None
+    corners: dict | None = field(default=None, repr=False)
+
+    def _key(self) -> dict:
+        return {"event": self.event, **({} if self.track is None else {"track": self.track}),
+                "height_mm": 1e3 * self.height, "length_m": self.length, "speed_km_h": round(3.6 * self.speed, 6)}
 
     def row(self) -> dict:
         """The case's row of results.csv and summary.json; a settling time that never came
         within the run (``inf``) is ``None``: an empty cell, ``null`` in JSON ("did not settle")."""
-        row = {"event": self.event, "height_mm": 1e3 * self.height, "length_m": self.length,
-               "speed_km_h": round(3.6 * self.speed, 6), **self.figures}
+        row = {**self._key(), **self.figures}
         if not np.isfinite(row.get("settling_time_s", 0.0)):
             row["settling_time_s"] = None
         return row
+
+    def corner_rows(self) -> list[dict]:
+        """A full car's rows of corners.csv, one per corner (none for a quarter car)."""
+        return [{**self._key(), "corner": c, **f} for c, f in (self.corners or {}).items()]
 
 
 COLUMNS = ["event", "height_mm", "length_m", "speed_km_h", "iri_m_km", "peak_acceleration_m_s2",
@@ -68,9 +251,35 @@ COLUMNS = ["event", "height_mm", "length_m", "speed_km_h", "iri_m_km", "peak_acc
            "lift_off_fraction", "lift_off_count", "peak_compression_m", "peak_rebound_m", "bump_stop_contacts",
            "peak_rebound_force_N", "peak_compression_force_N"]
 
+FULL_CAR_COLUMNS = ["event", "track", "height_mm", "length_m", "speed_km_h", "iri_m_km", "iri_left_m_km",
+                    "iri_right_m_km", "peak_acceleration_m_s2", "peak_to_peak_acceleration_m_s2", "settling_time_s",
+                    "vdv_m_s1_75", "peak_pitch_deg", "peak_roll_deg", "peak_pitch_rate_deg_s",
+                    "peak_roll_rate_deg_s"]
+"""results.csv of a full car: the seat surface's acceleration figures (peak, peak to peak,
+settling, VDV) and the body's peak pitch and roll, a row per case."""
+
+CORNER_COLUMNS = ["event", "track", "height_mm", "length_m", "speed_km_h", "corner", "peak_tyre_load_N",
+                  "min_tyre_load_N", "lift_off_fraction", "lift_off_count", "peak_compression_m", "peak_rebound_m",
+                  "bump_stop_contacts", "peak_rebound_force_N", "peak_compression_force_N"]
+"""corners.csv of a full car: a row per case and corner."""
+
+_CORNER_FIGURES = CORNER_COLUMNS[CORNER_COLUMNS.index("min_tyre_load_N"):]
+
+
+def _full_car_event_figures(car: FullCar, run: FullCarResult, figures: dict) -> dict:
+    """Add a full car's seat VDV and peak pitch and roll to ``figures``; its figures per corner."""
+    body, corners = car_figures(car, run)
+    figures["vdv_m_s1_75"] = body["vdv_m_s1_75"]
+    for name in ("pitch", "roll"):
+        figures[f"peak_{name}_deg"] = body[f"peak_{name}_deg"]
+    for name, rate in (("pitch", run.pitch_rate), ("roll", run.roll_rate)):
+        figures[f"peak_{name}_rate_deg_s"] = math.degrees(float(np.abs(rate).max()))
+    return {c: {"peak_tyre_load_N": float(run.tyre_force[i].max()), **{k: corners[c][k] for k in _CORNER_FIGURES}}
+            for i, c in enumerate(CORNERS)}
+
 
 def run_bump(
-    vehicle: VehicleParameters | None = None,
+    vehicle: VehicleParameters | FullCarParameters | None = None,
     damper_params: DamperParameters | None = None,
     *,
     fidelity: str = "dynamic",
@@ -79,6 +288,7 @@ def run_bump(
     height: float | None = None,
     length: float | None = None,
     contact_length: float = 0.2,
+    track: str | None = None,
     on_case: Callable[[BumpCase], None] | None = None,
 ) -> list[BumpCase]:
     """Drive over each event at each speed [km/h] on a flat road; event figures per case.
@@ -86,6 +296,15 @@ def run_bump(
     ``height`` [m] and ``length`` [m] override the events' defaults (see
     :data:`qcar.envs.roads.EVENTS`). The settling time counts from the moment the tyre leaves
     the event; ``contact_length`` [m] envelopes the road (0: point contact).
+
+    With a :class:`qcar.envs.full_car.FullCarParameters` the full car drives: ``track`` says
+    where the events lie, ``"both"`` (the default: across the lane) or under the ``"left"``
+    or ``"right"`` wheels (a pothole under one wheel), a quarter car takes none. Its rear
+    wheels meet the event where the quarter car's wheel does (its front a wheelbase earlier),
+    and its settling time counts from the rear tyres leaving the event. Its acceleration
+    figures are the seat surface's, with the body's peak pitch and roll; per corner
+    (``BumpCase.corners``) the peak and least tyre load, lift-off, peak strokes, bump-stop
+    contacts and peak damper forces.
     """
     for kind in events:
         if kind not in EVENTS:
@@ -97,73 +316,136 @@ def run_bump(
     if length is not None and not (isinstance(length, (int, float)) and MIN_EVENT_LENGTH <= length <= MAX_EVENT_LENGTH):
         raise ValueError(f"length = {length!r} m must be from {MIN_EVENT_LENGTH:g} to {MAX_EVENT_LENGTH:g} m (the "
                          "road is sampled every 5 mm; a longer event is a stretch of road)")
+    full = is_full_car(vehicle)
+    if track is not None and not full:
+        raise ValueError(f"track = {track!r}: a quarter car has one wheel track (track is for a full car)")
+    if full and track is None:
+        track = "both"
+    if full and track not in TRACKS:
+        raise ValueError(f"track = {track!r}: unknown (valid: {', '.join(TRACKS)})")
     car = make_car(vehicle, damper_params, fidelity)
     radius = car.vehicle.tyre.radius
     if height is not None and isinstance(height, (int, float)) and abs(height) >= radius:
         raise ValueError(f"height = {height!r} m: as high as the tyre's radius ({radius:g} m) or higher, which no "
                          "wheel rolls over (or into)")
+    ahead = car.vehicle.geometry.wheelbase if full else 0.0  # the front axle's start
     out = []
     for kind in events:
         event = default_event(kind, height, length)
-        road = event_road([(_LEAD, event)], _LEAD + event.length + 200.0)
-        felt = envelope(road, contact_length) if contact_length > 0.0 else road
+        road = study_event_road(car, _LEAD, event, _LEAD + event.length + 200.0, track)
+        felt = felt_road(road, contact_length)
         for speed_kmh in speeds:
             speed = speed_kmh / 3.6
             event_end = (_LEAD + event.length) / speed
             duration = event_end + _AFTER
-            if speed * duration > road.length - 1.0:
+            if ahead + speed * duration > road.length - 1.0:
                 raise ValueError(f"speed {speed_kmh!r} km/h: too fast for the {road.length:g} m test road")
             run = car.run(felt, speed, duration)
-            figures = event_metrics(run.body_acceleration, run.dt, event_end=event_end)
-            driven = road.distance <= speed * duration
-            figures["iri_m_km"] = international_roughness_index(road.distance[driven], road.height[driven])
-            figures["vdv_m_s1_75"] = vdv(weighted(run.body_acceleration, run.dt), run.dt)
-            figures["min_tyre_load_N"] = float(run.tyre_force.min())
-            figures["lift_off_fraction"], figures["lift_off_count"] = lift_off(run.tyre_force)
-            ws = working_space(run.stroke, car.vehicle.suspension.compression_travel,
-                               car.vehicle.suspension.rebound_travel)
-            figures.update({k: ws[k] for k in ("peak_compression_m", "peak_rebound_m", "bump_stop_contacts")})
-            figures["peak_rebound_force_N"] = float(run.damper_force.max())
-            figures["peak_compression_force_N"] = float(run.damper_force.min())
+            signal = comfort_signal(run)
+            figures = event_metrics(signal, run.dt, event_end=event_end)
+            figures.update(driven_iri(car, road, speed, duration))
+            corners = None
+            if full:
+                corners = _full_car_event_figures(car, run, figures)
+            else:
+                figures["vdv_m_s1_75"] = vdv(weighted(run.body_acceleration, run.dt), run.dt)
+                figures["min_tyre_load_N"] = float(run.tyre_force.min())
+                figures["lift_off_fraction"], figures["lift_off_count"] = lift_off(run.tyre_force)
+                ws = working_space(run.stroke, car.vehicle.suspension.compression_travel,
+                                   car.vehicle.suspension.rebound_travel)
+                figures.update({k: ws[k] for k in ("peak_compression_m", "peak_rebound_m", "bump_stop_contacts")})
+                figures["peak_rebound_force_N"] = float(run.damper_force.max())
+                figures["peak_compression_force_N"] = float(run.damper_force.min())
             case = BumpCase(event=kind, height=event.height, length=event.length, speed=speed, figures=figures,
-                            time=run.time, body_acceleration=run.body_acceleration, tyre_force=run.tyre_force,
-                            stroke=run.stroke, run=run)
+                            time=run.time, body_acceleration=signal, tyre_force=run.tyre_force,
+                            stroke=run.stroke, run=run, track=track, corners=corners)
             out.append(case)
             if on_case is not None:
                 on_case(case)
     return out
 
 
+def _label(c: BumpCase) -> str:
+    where = "" if c.track is None else f" ({c.track})"
+    return f"{c.event}{where} {1e3 * c.height:g} mm, {3.6 * c.speed:g} km/h"
+
+
 def plot_bump(cases: list[BumpCase], axes=None):
-    """Body acceleration and tyre force against distance from the event's start, per case."""
+    """Body acceleration and tyre force against distance from the event's start, per case;
+    for a full car the seat surface's acceleration and the body's pitch (solid) and roll
+    (dashed) against the rear axle's distance (its tyre forces: :func:`plot_bump_corners`)."""
     import matplotlib.pyplot as plt
 
     if axes is None:
         _, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
-    for c in cases:
+    full = cases[0].corners is not None
+    for k, c in enumerate(cases):
         x = c.speed * c.time - _LEAD
-        label = f"{c.event} {1e3 * c.height:g} mm, {3.6 * c.speed:g} km/h"
-        axes[0].plot(x, c.body_acceleration, lw=0.9, label=label)
-        axes[1].plot(x, 1e-3 * c.tyre_force, lw=0.9, label=label)
-    axes[0].set_ylabel("body acceleration [m/s$^2$]")
-    axes[1].set_ylabel("tyre load [kN]")
-    axes[1].set_xlabel("distance from the event's start [m]")
+        axes[0].plot(x, c.body_acceleration, lw=0.9, label=_label(c))
+        if full:
+            axes[1].plot(x, np.degrees(c.run.pitch), lw=0.9, color=f"C{k % 10}")
+            axes[1].plot(x, np.degrees(c.run.roll), lw=0.9, ls="--", color=f"C{k % 10}")
+        else:
+            axes[1].plot(x, 1e-3 * c.tyre_force, lw=0.9, label=_label(c))
+    axes[0].set_ylabel("seat-surface acceleration [m/s$^2$]" if full else "body acceleration [m/s$^2$]")
+    axes[1].set_ylabel("pitch (solid), roll (dashed) [deg]" if full else "tyre load [kN]")
+    axes[1].set_xlabel("rear axle's distance from the event's start [m]" if full else
+                       "distance from the event's start [m]")
     axes[0].legend(fontsize=7, ncol=2)
     for ax in axes:
         ax.grid(True, alpha=0.3)
     return axes
 
 
-class BumpWriter(StudyWriter):
-    """``results.csv`` a row per finished case; ``summary.json`` and ``bump.png`` at the end."""
+def plot_bump_corners(cases: list[BumpCase], axes=None):
+    """A full car's tyre load per corner (a panel each, 2 x 2) against the rear axle's
+    distance from the event's start, per case."""
+    import matplotlib.pyplot as plt
 
-    def __init__(self, out_dir: Path, histories: bool = False) -> None:
-        super().__init__(out_dir, COLUMNS, ("bump.png",), histories)
+    if axes is None:
+        _, axes = plt.subplots(2, 2, figsize=(12, 6.5), sharex=True)
+    panels = np.ravel(axes)
+    for c in cases:
+        x = c.speed * c.time - _LEAD
+        for i, ax in enumerate(panels):
+            ax.plot(x, 1e-3 * c.tyre_force[i], lw=0.9, label=_label(c))
+    for ax, corner in zip(panels, CORNERS):
+        ax.set_title(f"corner {corner}", fontsize=9)
+        ax.set_ylabel("tyre load [kN]")
+        ax.set_xlabel("rear axle's distance from the event's start [m]")
+        ax.grid(True, alpha=0.3)
+    panels[0].legend(fontsize=6, ncol=2)
+    return axes
+
+
+class BumpWriter(StudyWriter):
+    """``results.csv`` a row per finished case; ``summary.json`` and ``bump.png`` at the end.
+    A full car's (``full_car``) also ``corners.csv`` a row per case and corner and
+    ``bump_corners.png``."""
+
+    OUTPUTS = ("bump.png", "bump_corners.png", CORNER_FILE)
+    """Every file of either car beside results.csv and summary.json: a previous run's are removed."""
+
+    def __init__(self, out_dir: Path, histories: bool = False, full_car: bool = False) -> None:
+        super().__init__(out_dir, FULL_CAR_COLUMNS if full_car else COLUMNS, self.OUTPUTS, histories)
+        self.corners = corner_writer(self, CORNER_COLUMNS) if full_car else None
 
     def case(self, case: BumpCase) -> None:
-        self.add(case.row(), case.run, case.event, 1e3 * case.height, "mm", 3.6 * case.speed, "km_h")
+        name = (case.event, *(() if case.track is None else (case.track,)), 1e3 * case.height, "mm",
+                3.6 * case.speed, "km_h")
+        self.add(case.row(), None if self.corners else case.run, *name)
+        if self.corners is not None:
+            self.corners.add(case.corner_rows(), case.run, *name)
 
     def finish(self, cases: list[BumpCase] | None, settings: dict, interrupted: bool = False,
                error: str | None = None) -> list[Path]:
+        summary = {"settings": settings, "cases": self.rows}
         figures = [("bump.png", (2, 1), (9, 6.5), lambda axes: plot_bump(cases, axes))] if cases else []
-        return super().finish({"settings": settings, "cases": self.rows}, figures, interrupted, error)
+        files = []
+        if self.corners is not None:
+            self.corners.close()
+            summary["corners"] = self.corners.rows
+            files.append(self.corners.path)
+            if cases:
+                figures.append(("bump_corners.png", (2, 2), (12, 6.5), lambda axes: plot_bump_corners(cases, axes)))
+        return files + super().finish(summary, figures, interrupted, error)

@@ -44,6 +44,10 @@ _WHY_LIMIT = "the whole plan is held in memory and in plan.json before anything 
 
 FIGURES = ("a_w_m_s2", "vdv_m_s1_75", "dlc", "min_tyre_load_N", "lift_off_fraction", "rms_stroke_m",
            "std_stroke_m", "mean_stroke_m", "peak_compression_m", "damper_mean_power_W")
+FULL_CAR_FIGURES = FIGURES + ("a_v_m_s2", "seat_effective_amplitude_transmissibility", "rms_pitch_deg",
+                              "rms_roll_deg")
+"""A full car's row: a_w and VDV at the seat surface, the worst corner's road holding and
+strokes (:func:`qcar.envs.full_car_simulator.full_car_ride_summary`), and the seat's and body's own."""
 
 
 @dataclass(frozen=True)
@@ -68,15 +72,30 @@ class SweepPlan:
                 "fidelity": self.fidelity, "contact_length_m": self.contact_length, "damper_base": self.damper_base,
                 "vehicle_base": self.vehicle_base}
 
+    @property
+    def full_car(self) -> bool:
+        """The cases are full cars (the base vehicle is a full-car parameter set)."""
+        return self.vehicle_base is not None and "geometry" in self.vehicle_base
+
     def bases(self):
         """The damper and vehicle parameter sets the cases start from."""
         from qcar.damper.parameters import from_dict
+        from qcar.envs.full_car import full_car_from_dict
         from qcar.envs.vehicle import vehicle_from_dict
 
         damper = preset() if self.damper_base is None else from_dict(self.damper_base, "sweep base damper")
-        vehicle = vehicle_preset() if self.vehicle_base is None else vehicle_from_dict(self.vehicle_base,
-                                                                                 "sweep base vehicle")
+        if self.vehicle_base is None:
+            vehicle = vehicle_preset()
+        elif self.full_car:
+            vehicle = full_car_from_dict(self.vehicle_base, "sweep base full car")
+        else:
+            vehicle = vehicle_from_dict(self.vehicle_base, "sweep base vehicle")
         return damper, vehicle
+
+    @property
+    def figures(self) -> tuple[str, ...]:
+        """The figures of each case's row."""
+        return FULL_CAR_FIGURES if self.full_car else FIGURES
 
 
 def parse_range(text: str) -> tuple[str, float, float, int | None]:
@@ -113,10 +132,11 @@ def _no_prefix(exc: Exception) -> str:
     return str(exc).removeprefix("replace(): ")
 
 
-def _check_names(names, labels=None) -> None:
-    """Every name is a number field of the damper or the vehicle; ``labels`` (one per name,
-    default ``sweep parameter 'NAME'``) start the messages."""
-    damper, vehicle = preset(), vehicle_preset()
+def _check_names(names, labels=None, vehicle=None) -> None:
+    """Every name is a number field of the damper or the ``vehicle`` (default: the
+    quarter-car preset); ``labels`` (one per name, default ``sweep parameter 'NAME'``) start
+    the messages."""
+    damper, vehicle = preset(), vehicle_preset() if vehicle is None else vehicle
     labels = labels or [f"sweep parameter {name!r}" for name in names]
     for name, label in zip(names, labels):
         if not isinstance(name, str):
@@ -158,7 +178,7 @@ def make_plan(ranges: list[tuple[str, float, float, int | None]], *, samples: in
         if name in names[:j]:
             raise ValueError(f"{_option(ranges[j])}: parameter {name!r} is swept twice (also "
                              f"{_option(ranges[names.index(name)])}); give each parameter once")
-    _check_names(names, [_option(r) for r in ranges])
+    _check_names(names, [_option(r) for r in ranges], SweepPlan(names=names, values=(), **scenario).bases()[1])
     counts = [r[3] for r in ranges]
     if samples is None:
         if any(c is None for c in counts):
@@ -243,10 +263,18 @@ def case_parameters(plan: SweepPlan, index: int):
 
 
 def plan_road(plan: SweepPlan):
-    """The road every case drives (enveloped over the contact length)."""
+    """The road every case drives (enveloped over the contact length); a full car's: two
+    tracks at its front track width, the left one the quarter car's road."""
     from qcar.envs import envelope, iso8608_road
+    from qcar.envs.two_track import envelope_two_track, iso8608_two_track
 
-    road = iso8608_road(plan.road_class, plan.speed_kmh / 3.6 * plan.duration + 10.0, seed=plan.seed)
+    length = plan.speed_kmh / 3.6 * plan.duration + 10.0
+    if plan.full_car:
+        vehicle = plan.bases()[1]
+        road = iso8608_two_track(plan.road_class, length + vehicle.geometry.wheelbase, vehicle.geometry.front_track,
+                                 seed=plan.seed)
+        return envelope_two_track(road, plan.contact_length) if plan.contact_length > 0.0 else road
+    road = iso8608_road(plan.road_class, length, seed=plan.seed)
     return envelope(road, plan.contact_length) if plan.contact_length > 0.0 else road
 
 
@@ -273,6 +301,8 @@ def run_cases(plan: SweepPlan, indices: list[int], threads: int | None = None,
         valid (a combination of swept values that breaks a rule).
     """
     from qcar.envs.batch import BatchDrive, CarBatch
+    from qcar.envs.full_car_batch import FullCarBatch
+    from qcar.envs.full_car_simulator import full_car_ride_summary
     from qcar.envs.metrics import ride_summary
     from qcar.studies.bump import make_car
 
@@ -298,23 +328,31 @@ def run_cases(plan: SweepPlan, indices: list[int], threads: int | None = None,
     road = plan_road(plan) if groups else None
     for members in groups.values():
         cars = [make_car(params[i][1], params[i][0], plan.fidelity) for i in members]
-        drive = BatchDrive(CarBatch(cars, threads=threads), road, plan.speed_kmh / 3.6, plan.duration,
-                           on_error="mark")
-        drive.hold(0.0, drive.n_steps)
+        if plan.full_car:
+            runs = FullCarBatch(cars, threads=threads).run(road, plan.speed_kmh / 3.6, plan.duration,
+                                                           on_error="mark")
+            errors = {c: run for c, run in enumerate(runs) if isinstance(run, str)}
+            result = runs.__getitem__
+            summary = full_car_ride_summary
+        else:
+            drive = BatchDrive(CarBatch(cars, threads=threads), road, plan.speed_kmh / 3.6, plan.duration,
+                               on_error="mark")
+            drive.hold(0.0, drive.n_steps)
+            errors, result, summary = drive.errors, drive.result, ride_summary
         for c, index in enumerate(members):
-            if c in drive.errors:
-                fail(index, f"case {index}: {drive.errors[c].split(': ', 1)[1]}")
+            if c in errors:
+                fail(index, f"case {index}: {errors[c].split(': ', 1)[1]}")
                 continue
-            figures = ride_summary(drive.result(c), params[index][1], skip=2.0)
+            figures = summary(result(c), params[index][1], skip=2.0)
             rows[index] = {"case": index, **dict(zip(plan.names, plan.values[index])),
-                           **{k: figures[k] for k in FIGURES}}
+                           **{k: figures[k] for k in plan.figures}}
             if on_case is not None:
                 on_case(index, rows[index], None)
     return [rows[i] for i in sorted(rows)], failures
 
 
 MEMORY = 256e6
-"""Bytes of recorded histories a batch may hold (80 bytes a car-step)."""
+"""Bytes of recorded histories a batch may hold (80 bytes a car-step; a full car 320)."""
 INTERRUPT_SHARE = 20
 """A batch holds at most about 1/20 of a sweep's cases (when that is more than the floor
 below): the cars of a batch finish together, so an interruption loses the running batch."""
@@ -341,7 +379,8 @@ def batch_size(plan: SweepPlan, memory: float = MEMORY, *, cases: int | None = N
         column = plan.names.index("vehicle.simulation.timestep")
         step = min([step] + [row[column] for row in plan.values])
     steps = max(1, int(round(plan.duration / step)))
-    size = int(min(512, max(1, memory // (80 * steps))))
+    per_step = 320 if plan.full_car else 80  # recorded bytes a car-step: 10 floats a corner
+    size = int(min(512, max(1, memory // (per_step * steps))))
     if cases is not None:
         floor = max(64, MIN_CARS_PER_THREAD * max(1, threads or os.cpu_count() or 1))
         size = min(size, max(floor, math.ceil(cases / INTERRUPT_SHARE)))
@@ -480,7 +519,7 @@ def _run_sweep(plan, out_dir, workers, scheduler, batch, progress, connect_timeo
     else:
         write_json(plan_path, plan.as_dict())
     results_path = out_dir / "results.csv"
-    columns = ["case", *plan.names, *FIGURES]
+    columns = ["case", *plan.names, *plan.figures]
     done = _done_cases(results_path, plan, columns)
     todo = [i for i in range(len(plan.values)) if i not in done]
     say = progress or (lambda text: print(text, file=sys.stderr))

@@ -43,8 +43,11 @@ DISTRIBUTIONS = {"normal": ("mean", "std"), "uniform": ("low", "high"), "lognorm
 """Distribution kinds and their arguments."""
 
 
-def load_distributions(path: str | Path) -> tuple[list[dict], int | None]:
+def load_distributions(path: str | Path, vehicle=None) -> tuple[list[dict], int | None]:
     """Read the TOML file: the list of parameter distributions and the optional sample count.
+
+    ``vehicle`` is the base vehicle whose fields ``vehicle.*`` names must be (default: the
+    quarter-car preset; a full car's parameters for a full-car study).
 
     Raises
     ------
@@ -98,7 +101,8 @@ def load_distributions(path: str | Path) -> tuple[list[dict], int | None]:
             finite_positive(f"{where}: median", values["median"])
             finite_positive(f"{where}: sigma", values["sigma"])
         out.append({"name": name, "distribution": kind, **values})
-    _check_names([d["name"] for d in out], [f"{path}, parameter {i + 1} ({d['name']})" for i, d in enumerate(out)])
+    _check_names([d["name"] for d in out], [f"{path}, parameter {i + 1} ({d['name']})" for i, d in enumerate(out)],
+                 vehicle)
     samples = data.get("samples")
     if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 2):
         raise ValueError(f"{path}: samples = {samples!r} must be an integer >= 2")

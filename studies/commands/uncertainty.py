@@ -51,15 +51,18 @@ def _plot(rows: list[dict], summary: dict, path: Path) -> None:
 
 def run(args) -> int:
     from qcar.studies._output import folder_lock
+    from qcar.studies.sweep import SweepPlan
     from qcar.studies.uncertainty import load_distributions, plan_monte_carlo
 
     scenario(args)  # checks the shared options
-    distributions, file_samples = load_distributions(args.distributions)
+    base = bases(args)
+    vehicle = SweepPlan(names=(), values=(), **base).bases()[1]
+    distributions, file_samples = load_distributions(args.distributions, vehicle)
     samples = args.samples if args.samples is not None else (file_samples or 64)
     plan = plan_monte_carlo(distributions, samples, seed=args.seed,
                             option="--samples" if args.samples is not None else "samples",
                             road_class=args.road_class.upper(), speed_kmh=args.speed, duration=args.duration, fidelity=args.fidelity,
-                            contact_length=args.contact_length, **bases(args))
+                            contact_length=args.contact_length, **base)
     check_out(args.out)
     with folder_lock(args.out):  # held through the summary and figures too
         return _run_locked(args, plan, distributions)
