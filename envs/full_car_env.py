@@ -77,7 +77,11 @@ the draw. All randomness comes from the env's generator: the same seed gives the
 bit for bit. An episode lasts ``episode_duration`` (default 10 s, 1000 control steps); at its
 end ``info["ride_summary"]`` holds :func:`qcar.envs.full_car_simulator.full_car_ride_summary`
 of the episode (seat a_w, VDV, a_v, pitch and roll, each corner's DLC, working space, damper
-power, ...).
+power, ...). Through ``gymnasium.make`` the registered ``max_episode_steps`` (1000) is a
+TimeLimit around the env: for another length or control rate pass ``max_episode_steps`` to
+``gymnasium.make`` too (``episode_duration=15.0, max_episode_steps=1500``). A TimeLimit
+shorter than the episode cuts it without the summary (the env does not see its wrappers);
+``env.unwrapped.episode_summary()`` gives it.
 
 Rates: ``control_rate`` (default 100 Hz) and ``physics_rate`` (default 1 kHz, an integer
 multiple of the control rate; it sets the MuJoCo timestep).
@@ -372,9 +376,10 @@ class FullCarSemiActiveEnv(gym.Env):
         self._h = self.car.timestep
         self._filter = WeightingFilter(self._h, "Wk")
         self._static_load = self.car.static_tyre_force
-        self._reward_geometry = np.concatenate([
-            self._static_load, [self.travel_margin * t.compression_travel, (1.0 - self.travel_margin) * t.compression_travel,
-                                self.travel_margin * t.rebound_travel, (1.0 - self.travel_margin) * t.rebound_travel]])
+        m = self.travel_margin
+        self._reward_geometry = np.concatenate([self._static_load, [m * t.compression_travel,
+                                                                    (1.0 - m) * t.compression_travel,
+                                                                    m * t.rebound_travel, (1.0 - m) * t.rebound_travel]])
         # the seat floor's vertical acceleration z'' - x theta'' + y phi'' over the corners'
         # body accelerations: fixed coefficients (qcar.envs.seat.seat_accelerations)
         x, y, _ = self.car.seat_position
@@ -430,8 +435,8 @@ class FullCarSemiActiveEnv(gym.Env):
             if kind == "speed_hump":  # a hump lies across the lane
                 track = "both"
             position = wheelbase + float(rng.uniform(0.2, 0.7)) * speed * self.episode_duration
-            road = event_two_track([(position, default_event(kind), track)], float(road.distance[-1] - road.distance[0]),
-                                   base=road)
+            length = float(road.distance[-1] - road.distance[0])
+            road = event_two_track([(position, default_event(kind), track)], length, base=road)
         return road, speed
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -516,10 +521,10 @@ class FullCarSemiActiveEnv(gym.Env):
         return obs, reward, terminated, truncated, info
 
     def _episode_limit(self) -> int:
-        """Steps the episode lasts: its own length, or a shorter limit of the registered spec
-        or the vector env (the episode ends there too, with its summary)."""
-        limit = self._max_steps or (getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None)
-        return min(self.episode_steps, limit) if limit else self.episode_steps
+        """Steps the episode lasts: its own length, or the vector env's shorter limit (the
+        episode ends there, with its summary). gymnasium's TimeLimit is outside the env's
+        view: ``gymnasium.make`` leaves the env's own spec without a limit."""
+        return min(self.episode_steps, self._max_steps) if self._max_steps else self.episode_steps
 
     # ---- results and rendering -------------------------------------------------------
 
@@ -531,10 +536,9 @@ class FullCarSemiActiveEnv(gym.Env):
         return self._drive.result()
 
     def episode_summary(self) -> dict:
-        """Ride metrics of the episode so far (:func:`qcar.envs.full_car_simulator.full_car_ride_summary`;
-        empty below 0.1 s, too short for the seat's figures)."""
+        """Ride metrics of the episode so far (:func:`qcar.envs.full_car_simulator.full_car_ride_summary`)."""
         run = self.history()
-        if run.time.size < max(2, int(0.1 * self.physics_rate)):
+        if run.time.size < 2:
             return {}
         return full_car_ride_summary(run, self.vehicle)
 

@@ -7,6 +7,8 @@ Prints (and returns) in one run, so the ratios are measured on the same machine 
   damper (:mod:`qcar.envs.batch`), and the same batch with the linear law written into the
   compiled loop instead (the bare-MuJoCo reference);
 * the native vector env's steps per second (and the car-steps they run);
+* the full car with a dynamic damper at each corner, alone and as batches
+  (:mod:`qcar.envs.full_car_batch`), against the same with the linear law;
 * the peer a user would otherwise write: :func:`scipy.integrate.solve_ivp` on the same
   quarter car with the same damper (its chamber contents and valve lag as ODE states,
   the same element laws), converted to 1 ms car-steps per second, and how closely it
@@ -61,6 +63,7 @@ class BenchResult:
     batch_linear: dict  # N -> car-steps/s, linear law
     vector_env: dict  # num_envs -> env steps/s
     solve_ivp: dict  # rate and agreement of the scipy peer
+    full_car: dict  # N (1: alone) -> {"dynamic", "linear"} car-steps/s of full cars
 
     def rows(self) -> list[tuple[str, float, str]]:
         out = [(f"single car, {name}", rate, "steps/s") for name, rate in self.single.items()]
@@ -68,6 +71,9 @@ class BenchResult:
         out += [(f"batch N={n}, linear law", rate, "car-steps/s") for n, rate in self.batch_linear.items()]
         out += [(f"vector env, {n} cars", rate, "env steps/s") for n, rate in self.vector_env.items()]
         out += [("solve_ivp peer (BDF), dynamic damper", self.solve_ivp["car_steps_per_s"], "car-steps/s")]
+        for n, rates in self.full_car.items():
+            where = "alone" if n == 1 else f"batch N={n}"
+            out += [(f"full car {where}, {kind}", rate, "car-steps/s") for kind, rate in rates.items()]
         return out
 
 
@@ -192,9 +198,22 @@ def solve_ivp_quarter_car(car: QuarterCar, road, speed: float, duration: float, 
     return sol.t, acc, wall
 
 
+def _full_car_rate(cars, road, seconds: float) -> float:
+    """Car-steps per second of full cars: a FullCar alone, or a FullCarBatch."""
+    from qcar.envs.full_car_batch import FullCarBatch
+
+    batch = isinstance(cars, FullCarBatch)
+    start = time.perf_counter()
+    if batch:
+        cars.run(road, SPEED, seconds, record=False)
+    else:
+        cars.run(road, SPEED, seconds, record_pressures=False)
+    return (cars.size if batch else 1) * round(seconds / cars.timestep) / (time.perf_counter() - start)
+
+
 def run_bench(*, rounds: int = 3, sizes=(1, 100, 1000, 10000), single_seconds: float = 10.0,
               batch_car_steps: float = 4e6, env_sizes=(1, 100), peer_seconds: float = 1.0,
-              say=print) -> BenchResult:
+              full_car_sizes=(1, 100), full_car_car_steps: float = 1e6, say=print) -> BenchResult:
     """Measure everything (see the module docstring); ``say`` prints each line as it comes."""
     sizes = check_sizes(sizes)
     road = iso8608_road("C", SPEED * max(single_seconds, 5.0) + 50.0, seed=1)
@@ -232,5 +251,22 @@ def run_bench(*, rounds: int = 3, sizes=(1, 100, 1000, 10000), single_seconds: f
     say(f"solve_ivp (BDF) peer       {peer['car_steps_per_s']:12,.0f} car-steps/s "
         f"({peer_seconds:g} s simulated in {wall:.1f} s); body acceleration RMS {peer['rms_body_acceleration_peer']:.4f}"
         f" vs ours {rms:.4f} m/s^2, difference RMS {peer['rms_difference']:.4f}")
-    return BenchResult(single=single, batch=batch, batch_linear=batch_linear, vector_env=vector, solve_ivp=peer)
+    full_car = {}
+    for n in check_sizes(full_car_sizes):
+        from qcar.envs import FullCar, iso8608_two_track
+        from qcar.envs.full_car_batch import FullCarBatch
+
+        seconds = max(0.05, full_car_car_steps / n * 1e-3)
+        two_track = iso8608_two_track("C", SPEED * seconds + 50.0, 1.56, seed=1)
+        cars = {kind: FullCar(damper=make()) if n == 1 else FullCarBatch([FullCar(damper=make()) for _ in range(n)])
+                for kind, make in (("dynamic", DynamicDamper), ("linear", lambda: LinearDamper(1500.0, 600.0)))}
+        for group in cars.values():
+            _full_car_rate(group, two_track, 0.02)  # compile, build the models
+        dynamic, linear = _best_interleaved(rounds, lambda: _full_car_rate(cars["dynamic"], two_track, seconds),
+                                            lambda: _full_car_rate(cars["linear"], two_track, seconds))
+        full_car[n] = {"dynamic": dynamic, "linear": linear}
+        say(f"full car {'alone' if n == 1 else f'batch N={n}':12} dynamic {dynamic:12,.0f} car-steps/s   linear law "
+            f"{linear:12,.0f} car-steps/s   ratio {dynamic / linear:.2f}")
+    return BenchResult(single=single, batch=batch, batch_linear=batch_linear, vector_env=vector, solve_ivp=peer,
+                       full_car=full_car)
 

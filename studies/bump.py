@@ -131,7 +131,8 @@ def comfort_signal(run) -> np.ndarray:
 
 def split_corners(figures: dict) -> tuple[dict, dict]:
     """A full-car summary (:func:`qcar.envs.full_car_simulator.full_car_ride_summary`) as its
-    seat and body figures (per-axis a_w named with units) and ``{corner: figures}``."""
+    seat and body figures (per-axis a_w named with units) and ``{corner: figures}``; the
+    summary's worst-corner figures are left out (each corner's are there)."""
     body, corners = {}, {c: {} for c in CORNERS}
     for key, value in figures.items():
         corner = key.rsplit("_", 1)[-1]
@@ -139,7 +140,7 @@ def split_corners(figures: dict) -> tuple[dict, dict]:
             corners[corner][key[: -len(corner) - 1]] = value
         else:
             body[_FIGURE_NAMES.get(key, key)] = value
-    return body, corners
+    return {k: v for k, v in body.items() if k not in corners[CORNERS[0]]}, corners
 
 
 def car_figures(car, run, skip: float = 0.0) -> tuple[dict, dict | None]:

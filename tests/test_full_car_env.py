@@ -182,18 +182,22 @@ def test_env_physics_is_the_full_cars():
 
 def test_hardest_command_is_stiffer_than_softest():
     """Passive front check: command 0 on every corner (hardest valve) against 1 (softest) on
-    the same road: larger damper forces at every corner, a smaller stroke velocity."""
-    peaks = {}
+    the same road. At every corner: a larger peak damper force, an effective damping
+    RMS(F)/RMS(v) over twice the soft one's (measured 5.4-6.0x; the CDC valve's range at
+    0.5 m/s is 5.8x in rebound, 2.6x in compression) and less stroke."""
+    figures = {}
     for u in (0.0, 1.0):
-        env = FullCarSemiActiveEnv(road_classes="C", speed_range=20.0, events=("half_sine",), episode_duration=2.0)
+        env = FullCarSemiActiveEnv(road_classes="C", speed_range=20.0, episode_duration=2.0)
         env.reset(seed=5)
         for _ in range(env.episode_steps):
-            *_, terminated, truncated, info = env.step(np.full(4, u, np.float32))
+            *_, terminated, truncated, _ = env.step(np.full(4, u, np.float32))
         assert truncated and not terminated
         run = env.history()
-        peaks[u] = (np.abs(run.damper_force).max(axis=1), np.abs(run.stroke_velocity).max(axis=1))
-    assert np.all(peaks[0.0][0] > 1.3 * peaks[1.0][0]), peaks
-    assert np.all(peaks[0.0][1] < peaks[1.0][1]), peaks
+        rms = lambda x: np.sqrt(np.mean(x**2, axis=1))  # noqa: E731
+        figures[u] = (np.abs(run.damper_force).max(axis=1), rms(run.damper_force) / rms(run.stroke_velocity),
+                      run.stroke.std(axis=1))
+    hard, soft = figures[0.0], figures[1.0]
+    assert np.all(hard[0] > soft[0]) and np.all(hard[1] > 2.0 * soft[1]) and np.all(hard[2] < soft[2]), figures
 
 
 @pytest.mark.parametrize("bad", [np.array([np.nan, 0, 0, 0], np.float32), np.array([0.2, 0.3]), np.full(4, 1.5),
@@ -261,7 +265,7 @@ def test_bad_seeds_name_the_seed(seed, match):
     ({"events": 5}, "events = 5"),
     ({"render_mode": "human"}, "render_mode = 'human'"),
     ({"render_size": (0, 10)}, "render_size"),
-    ({"vehicle": "passenger_car"}, "vehicle must be qcar.envs.FullCarParameters, got str"),
+    ({"vehicle": "passenger_car"}, r"vehicle must be qcar.envs.FullCarParameters .*got str"),
     ({"damper": "magic"}, "damper = 'magic'"),
     ({"damper_params": "nope"}, "damper_params: .*'nope'"),
     ({"damper_params": 3.0}, "damper_params = 3.0"),
@@ -295,14 +299,24 @@ def test_events_and_fixed_roads():
     assert info["road"] == road.name and 10.0 <= info["speed_m_s"] <= 20.0
 
 
-def test_a_shorter_time_limit_ends_the_episode_with_its_summary():
+def test_time_limits_and_wrappers():
+    """The env's own end carries the summary; a TimeLimit cuts where it is told (the env
+    does not see it: its summary is episode_summary())."""
+    env = gym.make(SPEC, episode_duration=0.4, max_episode_steps=1000, damper="linear")
+    env.reset(seed=0)
+    for step in range(1, 100):
+        _, _, terminated, truncated, info = env.step(np.full(4, 0.5, np.float32))
+        if terminated or truncated:
+            break
+    assert step == 40 and truncated and "ride_summary" in info
     env = gym.make(SPEC, episode_duration=12.0, max_episode_steps=30, damper="linear")
     env.reset(seed=0)
     for step in range(1, 100):
         _, _, terminated, truncated, info = env.step(np.full(4, 0.5, np.float32))
         if terminated or truncated:
             break
-    assert step == 30 and truncated and "ride_summary" in info
+    assert step == 30 and truncated and "ride_summary" not in info
+    assert env.unwrapped.episode_summary()["a_w_m_s2"] > 0.0
     env = gym.wrappers.RecordEpisodeStatistics(gym.wrappers.ClipAction(
         make_full_car_env(episode_duration=0.2, damper="linear")))
     env.reset(seed=0)
@@ -353,8 +367,7 @@ def test_vector_cars_equal_single_envs_over_autoresets():
 
 
 def test_vector_terminations_equal_single_envs():
-    sync, native = _sync_and_native(2, 40, seed=0, road=bump(), speed_range=20.0, episode_duration=0.5,
-                                    damper="linear")
+    sync, native = _sync_and_native(2, 40, seed=0, road=bump(), speed_range=20.0, episode_duration=0.5)
     assert np.array([step[2] for step in native[1:]]).any()
     for a, b in zip(sync[1:], native[1:]):
         for i in (0, 1, 2, 3):

@@ -4,19 +4,21 @@ from __future__ import annotations
 
 from .common import add_out_option, check_memory, check_out, float_list, subcommand
 
-QUICK = {"single_seconds": 0.5, "batch_car_steps": 2e4, "env_sizes": (2,), "peer_seconds": 0.05}
+QUICK = {"single_seconds": 0.5, "batch_car_steps": 2e4, "env_sizes": (2,), "peer_seconds": 0.05,
+         "full_car_sizes": (1, 4), "full_car_car_steps": 2e3}
 """Short measurements of ``--quick``: a smoke run, noisier figures."""
 
 
 def add_parser(subparsers) -> None:
     p = subcommand(
         subparsers, "bench", run,
-        help="speed: single car per fidelity, batches of 1-10000 cars, vector env, solve_ivp peer",
+        help="speed: single car per fidelity, batches of 1-10000 cars, vector env, solve_ivp peer, full car",
         description="Measures in one run: single-car physics steps per second for each damper fidelity; batch "
                     "car-steps per second for N cars with the dynamic hydraulic damper and with the linear law "
                     "written into the loop (the bare-MuJoCo reference); the native vector env's steps per second; "
                     "and scipy's solve_ivp on the same quarter car and damper (the peer a user would write), with "
-                    "its agreement. Writes bench.json into --out.",
+                    "its agreement; the full car with four dynamic dampers alone and as a batch of 100 against the same "
+                    "with the linear law. Writes bench.json into --out.",
     )
     p.add_argument("--sizes", type=float_list("cars"), default=[1, 100, 1000, 10000], metavar="N",
                    help="batch sizes, comma separated")
@@ -57,5 +59,9 @@ def run(args) -> int:
         parts = ([f"met at N = {', '.join(map(str, met))}"] if met else []) + (
             [f"{'not' if met else 'not met'} at N = {', '.join(map(str, missed))}"] if missed else [])
         print(f"target {label}: " + "; ".join(parts))
+    full = {n: r["dynamic"] / r["linear"] for n, r in result.full_car.items()}
+    print("target full car at least half the linear law: " + ", ".join(
+        f"{'alone' if n == 1 else f'N = {n}'} {ratio:.2f} ({'met' if ratio >= 0.5 else 'NOT met'})"
+        for n, ratio in full.items()))
     print(f"wrote {args.out / 'bench.json'}")
     return 0
