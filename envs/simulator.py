@@ -600,17 +600,18 @@ class Drive:
 
     Parameters
     ----------
-    car : QuarterCar
+    car : QuarterCar or qcar.envs.FullCar
         Reset to static equilibrium here; a car carries one drive at a time.
-    road : RoadProfile
+    road : RoadProfile (a full car: qcar.envs.two_track.TwoTrackRoad)
     speed : float
         [m/s], > 0.
     duration : float
         Longest the drive can go [s] (the road must cover it).
-    command : float
-        Valve command the damper starts settled at, in [0, 1].
+    command : float or array_like
+        Valve command the damper starts settled at, in [0, 1] (a full car: one, or one per
+        corner).
     start : float, optional
-        Distance on the road where the tyre starts [m].
+        Distance on the road where the tyre (a full car: its front axle) starts [m].
     record_pressures : bool
         Record the hydraulic damper's chamber pressures.
 
