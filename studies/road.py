@@ -1,4 +1,9 @@
-"""Road study: ISO 8608 classes by speeds; comfort and road holding, PSDs, figures against speed."""
+"""Road study: ISO 8608 classes by speeds; comfort and road holding, PSDs, figures against speed.
+
+The quarter car, or the full car (:class:`qcar.envs.FullCar`) on two-track roads: then the
+comfort figures and the acceleration PSD are the driver's seat's, the road-holding figures
+and the tyre-load PSDs per corner.
+"""
 
 from __future__ import annotations
 
@@ -11,17 +16,20 @@ import numpy as np
 from scipy.signal import welch
 
 from qcar.damper import DamperParameters
-from qcar.envs import ISO8608_CLASSES, envelope, iso8608_road
+from qcar.envs import ISO8608_CLASSES
 from qcar.envs.batch import BatchDrive, CarBatch, copies
-from qcar.envs.metrics import international_roughness_index, ride_summary
+from qcar.envs.full_car import CORNERS, FullCarParameters
+from qcar.envs.full_car_batch import FullCarBatch
+from qcar.envs.full_car_simulator import FullCarResult
 from qcar.envs.simulator import RunResult
 from qcar.envs.vehicle import VehicleParameters
 from qcar.parameter_files import finite_positive
 
 from ._output import StudyWriter
-from .bump import make_car
+from .bump import (CORNER_FILE, car_figures, comfort_signal, corner_writer, driven_iri, felt_road, is_full_car,
+                   make_car, random_road, road_margin)
 
-__all__ = ["RoadCase", "plot_road_psd", "plot_road_speed", "run_road"]
+__all__ = ["RoadCase", "plot_road_corners", "plot_road_psd", "plot_road_speed", "run_road"]
 
 _SKIP = 2.0  # s left out: the car leaving its static state
 
@@ -29,7 +37,12 @@ _SKIP = 2.0  # s left out: the car leaving its static state
 @dataclass
 class RoadCase:
     """One ISO class at one speed: the ride figures and the PSDs of body acceleration and
-    tyre load (one-sided, Welch) [Hz], [(m/s^2)^2/Hz], [N^2/Hz]."""
+    tyre load (one-sided, Welch) [Hz], [(m/s^2)^2/Hz], [N^2/Hz].
+
+    For a full car the figures and the acceleration PSD are the seat surface's (the IRI the
+    lane's, each wheel path's in the figures), ``corners`` holds the figures per corner and
+    ``tyre_load_psd`` has a row per corner (``(4, n)``, :data:`CORNERS` order).
+    """
 
     road_class: str
     speed: float
@@ -38,12 +51,20 @@ class RoadCase:
     frequency: np.ndarray = field(repr=False)
     acceleration_psd: np.ndarray = field(repr=False)
     tyre_load_psd: np.ndarray = field(repr=False)
-    run: RunResult | None = field(default=None, repr=False)  # all its time histories
+    run: RunResult | FullCarResult | None = field(default=None, repr=False)  # all its time histories
+    corners: dict | None = field(default=None, repr=False)
+
+    def _key(self) -> dict:
+        return {"road_class": self.road_class, "speed_km_h": round(3.6 * self.speed, 6)}
 
     def row(self) -> dict:
         f = self.figures
-        return {"road_class": self.road_class, "speed_km_h": round(3.6 * self.speed, 6), "iri_m_km": self.iri,
-                **{k: v for k, v in f.items() if k != "comfort"}, "comfort": f["comfort"]}
+        return {**self._key(), "iri_m_km": self.iri, **{k: v for k, v in f.items() if k != "comfort"},
+                "comfort": f["comfort"]}
+
+    def corner_rows(self) -> list[dict]:
+        """A full car's rows of corners.csv, one per corner (none for a quarter car)."""
+        return [{**self._key(), "corner": c, **f} for c, f in (self.corners or {}).items()]
 
 
 COLUMNS = ["road_class", "speed_km_h", "iri_m_km", "a_w_m_s2", "vdv_m_s1_75", "mtvv_m_s2", "crest_factor",
@@ -52,9 +73,23 @@ COLUMNS = ["road_class", "speed_km_h", "iri_m_km", "a_w_m_s2", "vdv_m_s1_75", "m
            "rms_stroke_m", "mean_stroke_m", "std_stroke_m", "peak_compression_m", "peak_rebound_m", "bump_stop_contacts", "damper_energy_J",
            "damper_mean_power_W", "peak_rebound_force_N", "peak_compression_force_N", "comfort"]
 
+FULL_CAR_COLUMNS = ["road_class", "speed_km_h", "iri_m_km", "iri_left_m_km", "iri_right_m_km", "a_w_m_s2",
+                    "vdv_m_s1_75", "mtvv_m_s2", "crest_factor", "basic_method_valid", "a_v_m_s2",
+                    "seat_floor_a_w_m_s2", "seat_effective_amplitude_transmissibility", "a_w_x_m_s2", "a_w_y_m_s2",
+                    "a_w_pitch_rad_s2", "a_w_roll_rad_s2", "rms_pitch_deg", "peak_pitch_deg", "rms_pitch_rate_deg_s",
+                    "rms_roll_deg", "peak_roll_deg", "rms_roll_rate_deg_s", "comfort"]
+"""results.csv of a full car, a row per case: the seat's and the body's figures (as
+:data:`qcar.studies.ride.FULL_CAR_COLUMNS`)."""
+
+CORNER_COLUMNS = ["road_class", "speed_km_h", "corner", "dlc", "min_tyre_load_N", "lift_off_fraction",
+                  "lift_off_count", "rms_stroke_m", "mean_stroke_m", "std_stroke_m", "peak_compression_m",
+                  "peak_rebound_m", "bump_stop_contacts", "damper_energy_J", "damper_mean_power_W",
+                  "peak_rebound_force_N", "peak_compression_force_N"]
+"""corners.csv of a full car: a row per case and corner."""
+
 
 def run_road(
-    vehicle: VehicleParameters | None = None,
+    vehicle: VehicleParameters | FullCarParameters | None = None,
     damper_params: DamperParameters | None = None,
     *,
     fidelity: str = "dynamic",
@@ -68,6 +103,8 @@ def run_road(
     """Every class at every speed [km/h] for ``duration`` [s]; the same road per class.
 
     The first 2 s are left out of the figures. ``contact_length`` [m] envelopes the road.
+    A :class:`qcar.envs.full_car.FullCarParameters` drives the full car on two-track roads
+    at its front track width (the left track the quarter car's road of the same seed).
     """
     for c in classes:
         if str(c).upper() not in ISO8608_CLASSES:
@@ -79,24 +116,29 @@ def run_road(
     if not classes or not speeds:
         raise ValueError("give at least one road class and one speed")
     car = make_car(vehicle, damper_params, fidelity)
+    full = is_full_car(car)
     out = []
     for i, cls in enumerate(classes):
-        road = iso8608_road(str(cls).upper(), max(speeds) / 3.6 * duration + 10.0, seed=seed + i)
-        felt = envelope(road, contact_length) if contact_length > 0.0 else road
+        road = random_road(car, str(cls).upper(), max(speeds) / 3.6 * duration + road_margin(car), seed=seed + i)
+        felt = felt_road(road, contact_length)
         # every speed of a class in one batch (a car in a batch drives exactly as alone)
-        drive = BatchDrive(CarBatch(copies(car, len(speeds))), felt, [s / 3.6 for s in speeds], duration)
-        drive.hold(0.0, drive.n_steps)
-        for k, speed_kmh in enumerate(speeds):
+        if full:
+            runs = FullCarBatch([car] * len(speeds)).run(felt, [s / 3.6 for s in speeds], duration)
+        else:
+            drive = BatchDrive(CarBatch(copies(car, len(speeds))), felt, [s / 3.6 for s in speeds], duration)
+            drive.hold(0.0, drive.n_steps)
+            runs = [drive.result(k) for k in range(len(speeds))]
+        for speed_kmh, run in zip(speeds, runs):
             speed = speed_kmh / 3.6
-            run = drive.result(k)
             keep = run.time >= _SKIP
-            f, pa = welch(run.body_acceleration[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
-            _, pf = welch(run.tyre_force[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
-            driven = road.distance <= speed * duration
-            iri = international_roughness_index(road.distance[driven], road.height[driven])
-            case = RoadCase(road_class=str(cls).upper(), speed=speed, iri=iri,
-                            figures=ride_summary(run, car.vehicle, skip=_SKIP), frequency=f,
-                            acceleration_psd=pa, tyre_load_psd=pf, run=run)
+            f, pa = welch(comfort_signal(run)[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
+            _, pf = welch(run.tyre_force[..., keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
+            iri = driven_iri(car, road, speed, duration)
+            figures, corners = car_figures(car, run, _SKIP)
+            if corners is not None:  # each wheel path's IRI beside the lane's
+                figures = {**{k: v for k, v in iri.items() if k != "iri_m_km"}, **figures}
+            case = RoadCase(road_class=str(cls).upper(), speed=speed, iri=iri["iri_m_km"], figures=figures,
+                            frequency=f, acceleration_psd=pa, tyre_load_psd=pf, run=run, corners=corners)
             out.append(case)
             if on_case is not None:
                 on_case(case)
@@ -104,18 +146,25 @@ def run_road(
 
 
 def plot_road_psd(cases: list[RoadCase], axes=None):
-    """PSDs of body acceleration and tyre load, 0.5-30 Hz, per case."""
+    """PSDs of body acceleration and tyre load, 0.5-30 Hz, per case; for a full car (one
+    panel) the seat surface's acceleration (its tyre loads: :func:`plot_road_corners`)."""
     import matplotlib.pyplot as plt
 
+    full = cases[0].corners is not None
     if axes is None:
-        _, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+        _, axes = plt.subplots(1, 1 if full else 2, figsize=(6, 4.2) if full else (12, 4.2))
+    axes = np.atleast_1d(axes)
     for c in cases:
         band = (c.frequency >= 0.5) & (c.frequency <= 30.0)
         label = f"class {c.road_class}, {3.6 * c.speed:g} km/h"
         axes[0].loglog(c.frequency[band], c.acceleration_psd[band], lw=0.9, label=label)
-        axes[1].loglog(c.frequency[band], c.tyre_load_psd[band], lw=0.9, label=label)
-    axes[0].set_ylabel("body acceleration PSD [(m/s$^2$)$^2$/Hz]")
-    axes[1].set_ylabel("tyre load PSD [N$^2$/Hz]")
+        if not full:
+            axes[1].loglog(c.frequency[band], c.tyre_load_psd[band], lw=0.9, label=label)
+    if full:
+        axes[0].set_ylabel("seat-surface acceleration PSD [(m/s$^2$)$^2$/Hz]")
+    else:
+        axes[0].set_ylabel("body acceleration PSD [(m/s$^2$)$^2$/Hz]")
+        axes[1].set_ylabel("tyre load PSD [N$^2$/Hz]")
     for ax in axes:
         ax.set_xlabel("frequency [Hz]")
         ax.grid(True, which="both", alpha=0.3)
@@ -123,38 +172,87 @@ def plot_road_psd(cases: list[RoadCase], axes=None):
     return axes
 
 
+def plot_road_corners(cases: list[RoadCase], axes=None):
+    """A full car's tyre-load PSD, 0.5-30 Hz, a panel per corner (2 x 2), a line per case."""
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(2, 2, figsize=(12, 7.0), sharex=True, sharey=True)
+    panels = np.ravel(axes)
+    for c in cases:
+        band = (c.frequency >= 0.5) & (c.frequency <= 30.0)
+        for i, ax in enumerate(panels):
+            ax.loglog(c.frequency[band], c.tyre_load_psd[i][band], lw=0.9,
+                      label=f"class {c.road_class}, {3.6 * c.speed:g} km/h")
+    for ax, corner in zip(panels, CORNERS):
+        ax.set_title(f"corner {corner}", fontsize=9)
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel("tyre load PSD [N$^2$/Hz]")
+        ax.grid(True, which="both", alpha=0.3)
+    panels[0].legend(fontsize=6, ncol=2)
+    return axes
+
+
 def plot_road_speed(cases: list[RoadCase], axes=None):
-    """a_w and DLC against speed, a line per class."""
+    """a_w and DLC against speed, a line per class; for a full car a_w at the seat and the
+    DLC of each corner (a line style per corner)."""
     import matplotlib.pyplot as plt
 
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(12, 4.2))
-    for cls in sorted({c.road_class for c in cases}):
+    full = cases[0].corners is not None
+    styles = ("o-", "s--", "^-.", "v:")
+    for k, cls in enumerate(sorted({c.road_class for c in cases})):
         mine = sorted((c for c in cases if c.road_class == cls), key=lambda c: c.speed)
         v = [3.6 * c.speed for c in mine]
         axes[0].plot(v, [c.figures["a_w_m_s2"] for c in mine], "o-", label=f"class {cls}")
-        axes[1].plot(v, [c.figures["dlc"] for c in mine], "o-", label=f"class {cls}")
-    axes[0].set_ylabel("weighted RMS acceleration a$_w$ [m/s$^2$]")
+        if full:
+            for style, corner in zip(styles, CORNERS):
+                axes[1].plot(v, [c.corners[corner]["dlc"] for c in mine], style, color=f"C{k}", ms=4,
+                             label=f"class {cls}, {corner}")
+        else:
+            axes[1].plot(v, [c.figures["dlc"] for c in mine], "o-", label=f"class {cls}")
+    axes[0].set_ylabel("weighted RMS acceleration at the seat a$_w$ [m/s$^2$]" if full else
+                       "weighted RMS acceleration a$_w$ [m/s$^2$]")
     axes[1].set_ylabel("dynamic load coefficient DLC [-]")
     for ax in axes:
         ax.set_xlabel("speed [km/h]")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=6 if full else 8, ncol=2 if full and ax is axes[1] else 1)
     return axes
 
 
 class RoadWriter(StudyWriter):
     """``results.csv`` a row per finished case; ``summary.json``, ``road_psd.png`` and
-    ``road_speed.png`` at the end."""
+    ``road_speed.png`` at the end. A full car's (``full_car``) also ``corners.csv`` a row per
+    case and corner and ``road_corners.png``."""
 
-    def __init__(self, out_dir: Path, histories: bool = False) -> None:
-        super().__init__(out_dir, COLUMNS, ("road_psd.png", "road_speed.png"), histories)
+    OUTPUTS = ("road_psd.png", "road_speed.png", "road_corners.png", CORNER_FILE)
+    """Every file of either car beside results.csv and summary.json: a previous run's are removed."""
+
+    def __init__(self, out_dir: Path, histories: bool = False, full_car: bool = False) -> None:
+        super().__init__(out_dir, FULL_CAR_COLUMNS if full_car else COLUMNS, self.OUTPUTS, histories)
+        self.corners = corner_writer(self, CORNER_COLUMNS) if full_car else None
 
     def case(self, case: RoadCase) -> None:
-        self.add(case.row(), case.run, "class", case.road_class, 3.6 * case.speed, "km_h")
+        name = ("class", case.road_class, 3.6 * case.speed, "km_h")
+        self.add(case.row(), None if self.corners else case.run, *name)
+        if self.corners is not None:
+            self.corners.add(case.corner_rows(), case.run, *name)
 
     def finish(self, cases: list[RoadCase] | None, settings: dict, interrupted: bool = False,
                error: str | None = None) -> list[Path]:
-        figures = [("road_psd.png", (1, 2), (12, 4.2), lambda axes: plot_road_psd(cases, axes)),
-                   ("road_speed.png", (1, 2), (12, 4.2), lambda axes: plot_road_speed(cases, axes))] if cases else []
-        return super().finish({"settings": settings, "cases": self.rows}, figures, interrupted, error)
+        summary = {"settings": settings, "cases": self.rows}
+        files = []
+        if self.corners is None:
+            figures = [("road_psd.png", (1, 2), (12, 4.2), lambda axes: plot_road_psd(cases, axes)),
+                       ("road_speed.png", (1, 2), (12, 4.2), lambda axes: plot_road_speed(cases, axes))] if cases else []
+        else:
+            self.corners.close()
+            summary["corners"] = self.corners.rows
+            files.append(self.corners.path)
+            figures = [("road_psd.png", (1, 1), (6, 4.2), lambda axes: plot_road_psd(cases, axes)),
+                       ("road_speed.png", (1, 2), (12, 4.2), lambda axes: plot_road_speed(cases, axes)),
+                       ("road_corners.png", (2, 2), (12, 7.0), lambda axes: plot_road_corners(cases, axes))
+                       ] if cases else []
+        return files + super().finish(summary, figures, interrupted, error)

@@ -65,6 +65,7 @@ from qcar.envs.controllers import Controller, Passive, Skyhook
 from qcar.envs.full_car import CORNERS, FullCarParameters, full_car_preset
 from qcar.envs.full_car_simulator import FullCar, FullCarResult
 from qcar.envs.metrics import settling_time
+from qcar.envs.semi_active import default_damper_params
 from qcar.envs.two_track import event_two_track
 from qcar.envs.vehicle import GRAVITY
 from qcar.parameter_files import finite_positive
@@ -95,9 +96,10 @@ SETTLE_FRACTION = 0.05
 """Settled: the roll stays within this fraction of its steady value."""
 DEFAULT_DURATION = 5.0
 """Length of a step or ramp run [s]."""
-DEFAULT_SWEEP_SETTLE = 3.0
-"""Time each sweep frequency settles before its measured cycles [s]: about five time
-constants of the softest passive roll mode (damping ratio about 0.18 at 1.5 Hz)."""
+DEFAULT_SWEEP_SETTLE = 5.0
+"""Time each sweep frequency settles before its measured cycles [s]: four to five time
+constants of the CDC damper's softest roll mode at resonance (damping ratio about 0.1 at
+1.4 Hz, from its sweep: a peak of 4-5.5 times the steady gain)."""
 SWEEP_MEASURE = 2.0
 """Least measured time at each sweep frequency [s] (whole cycles, at least one)."""
 LINEAR = (1500.0, 600.0)
@@ -540,7 +542,8 @@ def run_roll(
     vehicle : FullCarParameters, optional
         Default the ``passenger_car`` full-car preset.
     damper_params : DamperParameters, optional
-        The damper at every corner (default: the fidelity's default damper).
+        The damper at every corner; default the semi-active damper
+        (:func:`qcar.envs.semi_active.default_damper_params`), whose commands the cases span.
     fidelity : {"dynamic", "quasi-static", "linear"}
     input_kind : {"step", "ramp", "sweep"}
     lateral_g : float
@@ -570,6 +573,8 @@ def run_roll(
         duration = DEFAULT_SWEEP_SETTLE if input_kind == "sweep" else DEFAULT_DURATION
     _check_settings(input_kind, lateral_g, duration, ramp_time, frequencies, commands)
     finite_positive("period", period, "s")
+    if damper_params is None and fidelity != "linear":
+        damper_params = default_damper_params()
     car = make_full_car(vehicle, damper_params, fidelity)
     gas = gas_spring_rate(car.dampers[0])
     theory, textbook = roll_theory(car.vehicle, gas), roll_theory(car.vehicle)

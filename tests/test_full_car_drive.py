@@ -93,43 +93,74 @@ def test_a_corner_on_a_road_that_repeats_every_wheelbase_is_the_quarter_car(vehi
     assert np.abs(full.heave - quarter.body_position).max() < 1e-9 * np.abs(quarter.body_position).max()
 
 
+def _linear_7dof_per_corner(car, dampers, c_t):
+    """:func:`_linear_7dof` with each corner's own damping coefficient (CORNERS order)."""
+    mass, _, stiffness = _linear_7dof(car, 0.0, c_t)
+    damping = np.zeros((7, 7))
+    for i, corner in enumerate(CORNERS):
+        x, y = car.corner_position(corner)
+        g = np.zeros(7)
+        g[:3] = 1.0, -x, y
+        g[3 + i] = -1.0
+        damping += dampers[i] * np.outer(g, g)
+        damping[3 + i, 3 + i] += c_t
+    return mass, damping, stiffness
+
+
+ASYMMETRIC = {"body.cg_to_front_axle": 1.15, "front.spring_rate": 24000.0, "rear.unsprung_mass": 45.0,
+              "rear.anti_roll_bar_rate": 0.0, "body.pitch_inertia": 2000.0}
+"""A car whose bounce and pitch couple (CG ahead of mid-wheelbase, stiffer front)."""
+
+
+@pytest.mark.parametrize("changes, front, rear", [({}, 1500.0, 1500.0), (ASYMMETRIC, 2000.0, 1200.0)],
+                         ids=["preset", "asymmetric"])
 @pytest.mark.parametrize("frequency", [0.5, 1.16, 2.0, 5.0, 8.0, 12.0, 20.0])
-def test_heave_and_pitch_response_match_the_closed_form_7dof(vehicle, frequency):
-    """Sine roads in phase (wavelength = wheelbase) and out of phase front to rear
-    (wavelength = twice it), both tracks alike: heave, pitch and seat accelerations against the
-    closed-form linear model with the same linear dampers."""
-    c = 1500.0
+def test_heave_pitch_and_roll_response_match_the_closed_form_7dof(vehicle, changes, front, rear, frequency):
+    """Sine roads in phase front to rear (wavelength = wheelbase), out of phase (twice it),
+    and in opposition left to right: heave, pitch, roll and seat accelerations against the
+    closed-form linear model with the same linear dampers (front and rear may differ)."""
+    vehicle = vehicle.replace(**changes)
     L = vehicle.geometry.wheelbase
-    car = FullCar(vehicle, LinearDamper(c))
+    car = FullCar(vehicle, front=LinearDamper(front), rear=LinearDamper(rear))
+    mass, damping, stiffness = _linear_7dof_per_corner(vehicle, [front, front, rear, rear], vehicle.tyre.damping)
     settle = max(4.0, 6 / frequency)
     periods = max(4, int(round(2.0 * frequency)))
     duration = settle + periods / frequency
     amplitude = 1e-3  # in contact and off the stops at every frequency
     x_seat, y_seat, _ = car.seat_position
-    for wavelength, phases, axis in ((L, [0, 0, 0, 0], 0), (2 * L, [0, 0, math.pi, math.pi], 1)):
+    s = 2j * math.pi * frequency
+    cases = (("in phase", L, 1.0, [0, 0, 0, 0]), ("out of phase", 2 * L, 1.0, [0, 0, math.pi, math.pi]),
+             ("left against right", L, -1.0, [0, math.pi, 0, math.pi]))
+    for label, wavelength, right_sign, phases in cases:
         speed = frequency * wavelength
         # dx: the linear interpolation of the sampled sine loses (pi dx / wavelength)^2 / 6 < 1e-5
-        profile = _sine_road([wavelength], [amplitude], speed * duration + 2 * L, dx=wavelength / 800)
-        r = car.run(TwoTrackRoad(profile, profile), speed, duration, start=L)
+        left = _sine_road([wavelength], [amplitude], speed * duration + 2 * L, dx=wavelength / 800)
+        right = RoadProfile(left.distance, right_sign * left.height)
+        r = car.run(TwoTrackRoad(left, right), speed, duration, start=L)
         keep = r.time >= duration - periods / frequency
         t = r.time[keep]
-        q = _closed_form(vehicle, c, frequency, phases) * amplitude
-        s2 = (2j * math.pi * frequency) ** 2
-        expected = {"heave": abs(s2 * q[0]), "pitch": abs(s2 * q[1]),
-                    "seat": abs(s2 * (q[0] - x_seat * q[1] + y_seat * q[2]))}
-        got = {"heave": abs(_fit(t, r.heave_acceleration[keep], frequency)),
-               "pitch": abs(_fit(t, r.pitch_acceleration[keep], frequency)),
-               "seat": abs(_fit(t, r.seat_floor_acceleration(tilt=False)["z"][keep], frequency))}
-        # 1 %: the issue's bar, as the quarter car's against its closed form (there at most
-        # 0.61 % up to 25 Hz: the damper force held over the 1 ms step, sampled at mid-step)
-        main = "heave" if axis == 0 else "pitch"
-        assert got[main] == pytest.approx(expected[main], rel=0.01), main
-        assert got["seat"] == pytest.approx(expected["seat"], rel=0.01)
-        # the wheelbase filter: in phase the symmetric car does not pitch, out of phase it
-        # does not heave (the closed form's own zero; the run's to rounding)
-        other = "pitch" if axis == 0 else "heave"
-        assert expected[other] < 1e-12 * expected[main] + 1e-15
-        assert got[other] < 1e-9 * got[main]
+        force = np.zeros(7, dtype=complex)
+        for i, phase in enumerate(phases):
+            force[3 + i] = (vehicle.tyre.rate + vehicle.tyre.damping * s) * np.exp(1j * phase) * amplitude
+        q = np.linalg.solve(mass * s * s + damping * s + stiffness, force) * s * s  # accelerations
+        expected = {"heave": q[0], "pitch": q[1], "roll": q[2], "seat": q[0] - x_seat * q[1] + y_seat * q[2]}
+        got = {"heave": _fit(t, r.heave_acceleration[keep], frequency),
+               "pitch": _fit(t, r.pitch_acceleration[keep], frequency),
+               "roll": _fit(t, r.roll_acceleration[keep], frequency),
+               "seat": _fit(t, r.seat_floor_acceleration(tilt=False)["z"][keep], frequency)}
+        largest = max(abs(expected[k]) for k in ("heave", "pitch", "roll"))
+        for key in expected:
+            if abs(expected[key]) < 1e-9 * largest:
+                # a mode the input does not excite (the symmetric car's wheelbase filter, the
+                # roll of in-phase tracks): the run's is zero but for the model's own
+                # second-order terms (MuJoCo's roll hinge lifts the CG by h (1 - cos phi), with
+                # phi ~ 1e-3 rad here: ~1e-3 of the first-order motion, at twice the frequency)
+                assert abs(got[key]) < 1e-5 * largest, (label, key)
+                continue
+            # 1 %: the issue's bar, as the quarter car's against its closed form (there at
+            # most 0.61 % up to 25 Hz: the damper force held over the 1 ms step, sampled at
+            # mid-step)
+            assert abs(got[key]) == pytest.approx(abs(expected[key]), rel=0.01), (label, key)
 
 
 def test_wheelbase_filter_heave_doubles_and_pitch_peaks(vehicle):
