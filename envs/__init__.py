@@ -109,6 +109,16 @@ for _version, _damper in (("v1", None), ("v0", "passenger_car")):
         )
 
 
+# the full car: one command per corner (the CDC damper at each), reward at the driver's seat
+if "qcar/FullCarSemiActive-v0" not in _registry:
+    _register(
+        id="qcar/FullCarSemiActive-v0",
+        entry_point="qcar.envs.full_car_env:make_full_car_env",
+        vector_entry_point="qcar.envs.full_car_env:FullCarSemiActiveVectorEnv",
+        max_episode_steps=1000,  # 10 s at the default 100 Hz control rate
+    )
+
+
 def _keep_mujoco_log_out_of_the_working_folder() -> None:
     """Stop MuJoCo writing ``MUJOCO_LOG.TXT`` into the current folder.
 

@@ -21,6 +21,7 @@ M. Kutz (ed.), Biomedical Engineering and Design Handbook, vol. 1, 2nd ed., McGr
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -243,18 +244,49 @@ def seat_state_space(seat: SeatParameters | None = None) -> tuple[np.ndarray, ..
 def seat_response(base_acc: np.ndarray, dt: float, seat: SeatParameters | None = None) -> np.ndarray:
     """Seat-surface acceleration [m/s^2] of a sampled seat-base acceleration, from rest.
 
-    Integrated by :func:`scipy.signal.lsim` on the state space of :func:`seat_state_space`
-    with its default linear interpolation: exact (to the matrix exponential's round-off) for
-    an input that is piecewise linear between the samples.
+    The state space of :func:`seat_state_space` discretised for an input that is linear
+    between the samples (first-order hold, as :func:`scipy.signal.lsim` integrates it: exact
+    to the matrix exponential's round-off), run as second-order sections
+    (:func:`scipy.signal.sosfilt`, compiled: a 10 s record at 1 kHz in well under 1 ms).
     """
-    from scipy.signal import lsim
+    from scipy.signal import sosfilt
 
     x = np.asarray(base_acc, dtype=float)
     if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)):
         raise ValueError("base_acc: need a finite 1-D signal of at least 2 samples")
     finite_positive("dt", dt, "s")
-    _, y, _ = lsim(seat_state_space(seat), x, dt * np.arange(x.size))
-    return np.asarray(y, dtype=float).reshape(-1)
+    forced, free = _seat_sections(seat or SeatParameters(), float(dt))
+    impulse = np.zeros(x.size)
+    impulse[0] = 1.0
+    # the filter's state starts at x - G2 u = -G2 u[0], not 0: its free response added
+    return sosfilt(forced, x) - x[0] * sosfilt(free, impulse)
+
+
+@functools.lru_cache(maxsize=32)
+def _seat_sections(seat: SeatParameters, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Second-order sections of the seat discretised for an input linear between samples.
+
+    With ``expm(dt [[A, B, 0], [0, 0, I/dt], [0, 0, 0]]) = [[Phi, G1, G2], ...]`` the state
+    over a step is ``x+ = Phi x + G1 u + G2 (u+ - u)``; in the state ``x - G2 u`` that is the
+    system ``(Phi, G1 + (Phi - I) G2, C, D + C G2)`` (Franklin, Powell and Workman, *Digital
+    Control of Dynamic Systems*, 3rd ed., 1998, sec. 6.3.2), which is what
+    :func:`scipy.signal.lsim` integrates. Returns the sections of that system and of
+    ``(Phi, G2, C Phi, C G2)``, whose impulse response ``C Phi^k G2`` is the output's free
+    response to the initial state ``G2`` (the filter state of a start from rest is ``-G2 u[0]``).
+    """
+    from scipy.linalg import expm
+    from scipy.signal import ss2zpk, zpk2sos
+
+    a, b, c, d = seat_state_space(seat)
+    n, m = a.shape[0], b.shape[1]
+    block = np.zeros((n + 2 * m, n + 2 * m))
+    block[:n, :n], block[:n, n:n + m] = a * dt, b * dt
+    block[n:n + m, n + m:] = np.eye(m)
+    e = expm(block)
+    phi, g1, g2 = e[:n, :n], e[:n, n:n + m], e[:n, n + m:]
+    forced = zpk2sos(*ss2zpk(phi, g1 + (phi - np.eye(n)) @ g2, c, d + c @ g2))
+    free = zpk2sos(*ss2zpk(phi, g2, c @ phi, c @ g2))
+    return forced, free
 
 
 def seat_effective_amplitude_transmissibility(floor_acc: np.ndarray, seat_acc: np.ndarray, dt: float,

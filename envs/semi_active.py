@@ -62,7 +62,9 @@ event of a random kind at a random place; a fixed ``road`` replaces the draw. Al
 comes from the env's generator. An episode lasts ``episode_duration`` (default 10 s, 1000
 control steps: the registered ``max_episode_steps``; for another length or control rate pass
 ``max_episode_steps`` to ``gymnasium.make`` too, e.g. ``episode_duration=15.0,
-max_episode_steps=1500``, or the TimeLimit cuts at 1000); at its end ``info["ride_summary"]``
+max_episode_steps=1500``, or the TimeLimit cuts at 1000 without the summary, which
+``env.unwrapped.episode_summary()`` then gives: gymnasium hides its limit from the env); at
+its end ``info["ride_summary"]``
 holds the episode's ride metrics (:func:`qcar.envs.metrics.ride_summary`: a_w, VDV, DLC, peak
 strokes, damper energy, ...).
 
@@ -528,10 +530,10 @@ class QuarterCarSemiActiveEnv(gym.Env):
         return obs, reward, terminated, truncated, info
 
     def _episode_limit(self) -> int:
-        """Steps the episode lasts: its own length, or a shorter limit of the registered spec
-        (gymnasium's TimeLimit truncates there; the env ends there too, with its summary)."""
-        limit = getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None
-        return min(self.episode_steps, limit) if limit else self.episode_steps
+        """Steps the episode lasts: its own length. A shorter ``max_episode_steps`` of
+        ``gymnasium.make`` truncates it in the TimeLimit wrapper, which the env cannot see
+        (gymnasium gives the env a spec without it)."""
+        return self.episode_steps
 
     # ---- results and rendering -------------------------------------------------------
 

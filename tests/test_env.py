@@ -346,3 +346,15 @@ def test_keyword_shapes_and_preview_coverage():
     env = QuarterCarSemiActiveEnv(road=event_road([], 42.0), speed_range=20.0, episode_duration=2.0, preview=(5.0,))
     with pytest.raises(ValueError, match="preview 5 m ahead"):
         env.reset(seed=0)
+
+
+def test_a_shorter_time_limit_cuts_the_episode_and_the_summary_is_still_there():
+    # gymnasium hides make's max_episode_steps from the env: its TimeLimit truncates, and the
+    # summary of the steps taken is the unwrapped env's (as the docstring says)
+    env = gym.make("qcar/QuarterCarSemiActive-v1", max_episode_steps=30, damper="linear")
+    env.reset(seed=1)
+    for step in range(1, 31):
+        *_, truncated, info = env.step(np.array([0.5], dtype=np.float32))
+    assert truncated and "ride_summary" not in info
+    summary = env.unwrapped.episode_summary()
+    assert summary["a_w_m_s2"] > 0.0

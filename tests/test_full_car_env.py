@@ -121,6 +121,7 @@ def test_a_corner_leaving_the_model_terminates_with_the_penalty():
     last = infos[-1]
     assert len(infos) < 200 and "left_model" in last  # terminated, not truncated
     assert last["reward_travel"] <= -env.leave_penalty and "ride_summary" in last
+    assert np.all(np.isfinite(rewards)) and last["ride_summary"]["a_w_m_s2"] > 0.0
     assert all(env.observation_space.contains(o) for o in obs)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(4, np.float32))
@@ -356,8 +357,11 @@ def test_vector_cars_equal_single_envs_over_autoresets():
             for i in (1, 2, 3):  # rewards, terminated, truncated
                 assert np.array_equal(a[i], b[i]), (k, i)
             for key in ("reward_comfort", "reward_road_holding", "reward_travel", "command", "time_s"):
-                assert np.array_equal(a[4].get(key, 0.0) * a[4].get(f"_{key}", False).reshape(3, *[1] * (
-                    np.ndim(b[4][key]) - 1)), b[4][key]), (k, key)
+                # the native env fills the autoresetting cars' entries with 0 (masked out)
+                mask = b[4][f"_{key}"]
+                assert np.array_equal(a[4].get(f"_{key}", np.zeros(3, bool)), mask), (k, key)
+                if mask.any():
+                    assert np.array_equal(a[4][key][mask], b[4][key][mask]), (k, key)
     ended = np.array([step[2] | step[3] for step in native[1:]])
     assert np.all(ended.sum(axis=0) == 2)
     k = next(k for k, step in enumerate(native) if k and step[3][0])

@@ -171,3 +171,18 @@ def test_lsim_sine_at_steady_state_is_the_closed_form(frequency):
     # SEAT of a sine is |T(f)| (Wk cancels at one frequency)
     seat = seat_effective_amplitude_transmissibility(base, out, dt, skip=6.0)
     assert seat == pytest.approx(abs(h), rel=2e-3)
+
+
+def test_seat_response_is_lsim_of_the_state_space_from_rest():
+    # the discretised filter against scipy's own integration of the same state space for an
+    # input linear between samples (both exact to round-off; the filter's sections carry
+    # ~1e-10 of it), a rough input with an offset so the start from rest matters
+    from scipy.signal import lsim
+
+    from qcar.envs.seat import seat_state_space
+
+    x = np.random.default_rng(3).normal(size=5000) + 2.0
+    dt = 1e-3
+    _, expected, _ = lsim(seat_state_space(), x, dt * np.arange(x.size))
+    got = seat_response(x, dt)
+    assert np.abs(got - expected).max() < 1e-8 * np.abs(expected).max()
