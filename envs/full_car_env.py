@@ -40,7 +40,7 @@ stroke_velocity        m/s        +-5     per corner: its rate
 wheel_acceleration     m/s^2      +-500   optional (``observe``), per corner: hub accelerometer
 =====================  =========  ======  ======================================================
 
-The body signals are the rigid body's heave, pitch and roll (``car._to_body`` over the four
+The body signals are the rigid body's heave, pitch and roll (``FullCar.body_from_corners`` over the four
 corners' body signals, exact for a rigid body). As in the quarter car's env the measurements
 are the last physics sample of the control period (one physics step of sensor delay), and
 optional Gaussian ``sensor_noise`` is drawn from the env's generator.
@@ -383,7 +383,7 @@ class FullCarSemiActiveEnv(gym.Env):
         # the seat floor's vertical acceleration z'' - x theta'' + y phi'' over the corners'
         # body accelerations: fixed coefficients (qcar.envs.seat.seat_accelerations)
         x, y, _ = self.car.seat_position
-        self._seat = np.array([1.0, -x, y]) @ self.car._to_body
+        self._seat = np.array([1.0, -x, y]) @ self.car.body_from_corners
         # every sensor is linear in the last sample of the four corners: one matrix product
         self._sensor_matrix = np.zeros((len(names), 4 * _WIDTH))
         row = 0
@@ -395,7 +395,7 @@ class FullCarSemiActiveEnv(gym.Env):
                     self._sensor_matrix[row + c, c * _WIDTH + j] = 1.0
                 row += 4
             else:
-                self._sensor_matrix[row, j::_WIDTH] = self.car._to_body[axis]
+                self._sensor_matrix[row, j::_WIDTH] = self.car.body_from_corners[axis]
                 row += 1
         self._zeros = np.zeros(4)
         # ---- rendering

@@ -213,9 +213,10 @@ class FullCar:
             tyre_damping=np.array([find(actuator, f"tyre_damping_{c}") for c in CORNERS], dtype=np.int64),
             tyre=self._tyres.astype(np.int64), road_body=np.full(4, -1, dtype=np.int64), gap=gap,
             rate=np.full(4, tyre.rate), damping=np.full(4, tyre.damping), radius=np.full(4, tyre.radius))
-        # corner values -> (heave, pitch, roll): the least-squares inverse of the lever arms,
-        # exact for a rigid body's four corners
-        self._to_body = np.linalg.pinv(lever)
+        self.body_from_corners = np.linalg.pinv(lever)
+        """(3, 4): the body's heave, pitch and roll from its four corners' vertical values
+        (``z - x_i theta + y_i phi``): the least-squares inverse of the lever arms, exact for
+        a rigid body."""
         self.layout = full_car_layout(self.vehicle, self._static_damper_force)
         seat = m.site_pos[find(mujoco.mjtObj.mjOBJ_SITE, "driver_seat")]
         self.seat_position = tuple(float(v) for v in seat)
@@ -337,7 +338,7 @@ class FullCar:
                      rec: np.ndarray, commands: np.ndarray, pr: np.ndarray | None) -> FullCarResult:
         """A :class:`FullCarResult` from the car step's log ``rec`` (corners x steps x RECORD),
         the commands (corners x steps), the pressures and the road input (corners x steps)."""
-        to_body = self._to_body
+        to_body = self.body_from_corners
         body = [to_body @ rec[:, :, k] for k in (0, 2, 4)]  # (3, n) each: heave, pitch, roll
         return FullCarResult(
             time=time.copy(), road_height=zr.copy(), road_velocity=vr.copy(),
