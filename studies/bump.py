@@ -104,7 +104,9 @@ def felt_road(road, contact_length: float):
     two-track road on its own; unchanged for 0 (a point contact)."""
     if contact_length <= 0.0:
         return road
-    return envelope_two_track(road, contact_length) if isinstance(road, TwoTrackRoad) else envelope(road, contact_length)
+    if isinstance(road, TwoTrackRoad):
+        return envelope_two_track(road, contact_length)
+    return envelope(road, contact_length)
 
 
 def driven_iri(car, road, speed: float, duration: float) -> dict:

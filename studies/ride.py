@@ -27,8 +27,8 @@ from qcar.envs.vehicle import VehicleParameters
 from qcar.parameter_files import finite_positive
 
 from ._output import StudyWriter
-from .bump import (CORNER_FILE, car_figures, comfort_signal, corner_writer, driven_iri, felt_road, is_full_car,
-                   make_car, random_road, road_margin, study_event_road)
+from .bump import (CORNER_FILE, car_figures, comfort_signal, corner_writer, driven_iri, felt_road, make_car,
+                   random_road, road_margin, study_event_road)
 
 __all__ = ["DEFAULT_CASES", "RideCase", "RideResult", "plot_ride", "plot_ride_corners", "run_ride"]
 

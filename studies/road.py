@@ -244,15 +244,15 @@ class RoadWriter(StudyWriter):
                error: str | None = None) -> list[Path]:
         summary = {"settings": settings, "cases": self.rows}
         files = []
-        if self.corners is None:
-            figures = [("road_psd.png", (1, 2), (12, 4.2), lambda axes: plot_road_psd(cases, axes)),
-                       ("road_speed.png", (1, 2), (12, 4.2), lambda axes: plot_road_speed(cases, axes))] if cases else []
-        else:
+        # a full car's PSD panel is the seat's alone, its tyre loads a panel per corner
+        figures = [("road_psd.png", (1, 1), (6, 4.2)) if self.corners else ("road_psd.png", (1, 2), (12, 4.2)),
+                   ("road_speed.png", (1, 2), (12, 4.2))]
+        draw = [lambda axes: plot_road_psd(cases, axes), lambda axes: plot_road_speed(cases, axes)]
+        if self.corners is not None:
             self.corners.close()
             summary["corners"] = self.corners.rows
             files.append(self.corners.path)
-            figures = [("road_psd.png", (1, 1), (6, 4.2), lambda axes: plot_road_psd(cases, axes)),
-                       ("road_speed.png", (1, 2), (12, 4.2), lambda axes: plot_road_speed(cases, axes)),
-                       ("road_corners.png", (2, 2), (12, 7.0), lambda axes: plot_road_corners(cases, axes))
-                       ] if cases else []
+            figures.append(("road_corners.png", (2, 2), (12, 7.0)))
+            draw.append(lambda axes: plot_road_corners(cases, axes))
+        figures = [(*f, d) for f, d in zip(figures, draw)] if cases else []
         return files + super().finish(summary, figures, interrupted, error)

@@ -21,6 +21,34 @@ COLUMNS = (
     Column("stops", "", 5, lambda c: c.figures["bump_stop_contacts"], "d"),
 )
 
+FULL_CAR_COLUMNS = (
+    Column("event", "", 12, lambda c: c.event),
+    Column("track", "", 5, lambda c: c.track),
+    Column("height", "mm", 7, lambda c: 1e3 * c.height, ".0f"),
+    Column("speed", "km/h", 6, lambda c: 3.6 * c.speed, ".0f"),
+    Column("a_peak", "m/s2", 7, lambda c: c.figures["peak_acceleration_m_s2"], ".2f"),
+    Column("a_p2p", "m/s2", 7, lambda c: c.figures["peak_to_peak_acceleration_m_s2"], ".2f"),
+    Column("settle", "s", 7, lambda c: c.figures["settling_time_s"], ".2f"),
+    Column("VDV", "m/s^1.75", 8, lambda c: c.figures["vdv_m_s1_75"], ".3f"),
+    Column("pitch", "deg peak", 8, lambda c: c.figures["peak_pitch_deg"], ".2f"),
+    Column("roll", "deg peak", 8, lambda c: c.figures["peak_roll_deg"], ".2f"),
+)
+"""The full car at the seat surface (acceleration, settling, VDV) and the body's peak pitch
+and roll."""
+
+
+def _corner_columns() -> tuple[Column, ...]:
+    from qcar.envs.full_car import CORNERS
+
+    def stroke(c, k):
+        return 1e3 * max(c.corners[k]["peak_compression_m"], c.corners[k]["peak_rebound_m"])
+
+    return (Column("event", "", 12, lambda c: c.event), Column("track", "", 5, lambda c: c.track),
+            Column("speed", "km/h", 6, lambda c: 3.6 * c.speed, ".0f"),
+            *(Column(f"F_t max {k}", "N", 10, lambda c, k=k: c.corners[k]["peak_tyre_load_N"], ".0f")
+              for k in CORNERS),
+            *(Column(f"stroke {k}", "mm", 9, lambda c, k=k: stroke(c, k), ".1f") for k in CORNERS))
+
 
 def event_height(text: str) -> float:
     """An event height [mm]: finite and not zero (negative for a pothole or a step down)."""
@@ -58,10 +86,13 @@ def add_parser(subparsers) -> None:
                     "speed): peak and peak-to-peak body acceleration, settling time after the event, VDV, minimum "
                     "tyre load and lift-off, peak strokes, bump-stop contacts and peak damper forces. Events: "
                     + ", ".join(f"{k} ({1e3 * v[0]:g} mm x {v[1]:g} m: {v[2]})" for k, v in EVENTS.items())
-                    + ". Writes results.csv, summary.json and bump.png into --out.",
+                    + ". Writes results.csv, summary.json and bump.png into --out. With a full car (--vehicle "
+                    "full_car or a full-car file) each event lies on --track: the figures at the driver's seat "
+                    "and the body's peak pitch and roll, and per corner (corners.csv, bump_corners.png) the peak "
+                    "and least tyre load, lift-off, peak strokes, bump-stop contacts and damper forces.",
     )
     add_damper_options(p)
-    add_vehicle_options(p)
+    add_vehicle_options(p, full_car=True)
     p.add_argument("--events", type=event_kinds, default=["speed_hump", "half_sine", "pothole"], metavar="KIND",
                    help="event kinds (either case), comma separated")
     p.add_argument("--speeds", type=speed_list, default=[20.0, 40.0], metavar="KMH",
@@ -71,16 +102,24 @@ def add_parser(subparsers) -> None:
                         "tyre's radius; default: each event's own")
     p.add_argument("--length", type=event_length, default=None, metavar="M",
                    help="event length [m] for every event, 0.02-20 m; default: each event's own")
+    p.add_argument("--track", choices=("left", "right", "both"), default=None,
+                   help="full car only: where the events lie, across the lane (both) or under the left or right "
+                        "wheels (a pothole under one wheel: left); default: both%(default).0s")
     add_out_option(p, "results/bump")
     add_histories_option(p)
 
 
 def run(args) -> int:
     from qcar.envs import default_event
-    from qcar.studies.bump import BumpWriter, run_bump
+    from qcar.studies.bump import BumpWriter, is_full_car, run_bump
 
     damper_params = load_damper(args)
-    vehicle = load_vehicle(args)
+    vehicle = load_vehicle(args, full_car=True)
+    full = is_full_car(vehicle)
+    if args.track is not None and not full:
+        raise ValueError(f"--track {args.track}: a quarter car has one wheel track; --track is for a full car "
+                         "(--vehicle full_car or a full-car FILE.toml)")
+    track = (args.track or "both") if full else None
     height = None if args.height is None else 1e-3 * args.height
     radius = vehicle.tyre.radius
     if height is not None and abs(height) >= radius:
@@ -93,14 +132,18 @@ def run(args) -> int:
             option = f"--height {args.height:g} mm" if args.height is not None else f"--length {args.length:g} m"
             raise ValueError(f"{option}: {exc}") from None
     check_out(args.out)
-    writer = BumpWriter(args.out, args.histories)
+    writer = BumpWriter(args.out, args.histories, full_car=full)
     settings = {"events": args.events, "speeds_km_h": args.speeds, "height_mm": args.height,
                 "length_m": args.length, "fidelity": args.fidelity, "vehicle": vehicle.name,
-                "damper": damper_params.name, "contact_length_m": args.contact_length}
+                "damper": damper_params.name, "contact_length_m": args.contact_length,
+                **({"track": track} if full else {})}
     cases, files = stream(writer, lambda: run_bump(
         vehicle, damper_params, fidelity=args.fidelity, events=args.events, speeds=args.speeds,
         height=height, length=args.length,
-        contact_length=args.contact_length, on_case=writer.case), settings)
-    print_table(COLUMNS, cases)
+        contact_length=args.contact_length, track=track, on_case=writer.case), settings)
+    print_table(FULL_CAR_COLUMNS if full else COLUMNS, cases)
+    if full:
+        print("\nper corner")
+        print_table(_corner_columns(), cases)
     print(f"\nwrote {len(files)} files to {args.out}")
     return 0

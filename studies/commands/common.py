@@ -20,12 +20,12 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 __all__ = [
-    "Column", "add_damper_options", "add_histories_option", "add_out_option", "add_road_grid_options",
-    "add_scenario_options", "add_vehicle_options", "bases", "check_duration", "check_memory", "check_out",
-    "command_list", "contact_length", "cycles", "event_kind", "event_kinds", "execute", "float_list", "free_memory",
-    "interrupted", "load_damper", "load_vehicle", "nonnegative", "out_folder", "positive", "print_table",
-    "road_class", "road_classes", "scenario", "seed", "speed", "speed_list", "stream", "subcommand", "Unsupported",
-    "words",
+    "Column", "FULL_CAR_VEHICLE", "add_damper_options", "add_histories_option", "add_out_option",
+    "add_road_grid_options", "add_scenario_options", "add_vehicle_options", "bases", "check_duration",
+    "check_memory", "check_out", "command_list", "contact_length", "cycles", "event_kind", "event_kinds", "execute",
+    "float_list", "free_memory", "interrupted", "load_damper", "load_vehicle", "nonnegative", "out_folder",
+    "positive", "print_table", "road_class", "road_classes", "scenario", "seed", "speed", "speed_list", "stream",
+    "subcommand", "Unsupported", "vehicle_kind", "words",
 ]
 
 MIN_SPEED_KMH, MAX_SPEED_KMH = 1.0, 400.0
@@ -296,8 +296,9 @@ def add_damper_options(parser: argparse.ArgumentParser, default_preset: str | No
                             "linear: F = c v reference (default: %(default)s)")
 
 
-def add_vehicle_options(p: argparse.ArgumentParser) -> None:
-    """``--vehicle-preset``, ``--vehicle`` and ``--contact-length``."""
+def add_vehicle_options(p: argparse.ArgumentParser, full_car: bool = False) -> None:
+    """``--vehicle-preset``, ``--vehicle`` and ``--contact-length``; with ``full_car``
+    ``--vehicle`` names a full car too (:func:`load_vehicle`)."""
     from qcar.envs import vehicle_preset_names
 
     group = p.add_argument_group("vehicle")
@@ -305,7 +306,10 @@ def add_vehicle_options(p: argparse.ArgumentParser) -> None:
     source.add_argument("--vehicle-preset", default="passenger_car", choices=vehicle_preset_names(),
                         help="shipped vehicle parameter set")
     source.add_argument("--vehicle", type=Path, metavar="FILE.toml",
-                        help="vehicle parameter file in SI units (see envs/presets/passenger_car.toml)")
+                        help=f"vehicle parameter file in SI units: a quarter car (see envs/presets/passenger_car.toml) "
+                             f"or a full car (its [body] and [geometry] tables: see "
+                             f"envs/presets/full_car/passenger_car.toml); or {FULL_CAR_VEHICLE}, the shipped full car"
+                        if full_car else "vehicle parameter file in SI units (see envs/presets/passenger_car.toml)")
     p.add_argument("--contact-length", type=contact_length, default=0.2, metavar="M",
                    help="tyre enveloping: road averaged over this length [m], at most 0.5 m; 0 for a point contact")
 
@@ -318,10 +322,11 @@ def add_histories_option(p: argparse.ArgumentParser) -> None:
 
 
 def add_road_grid_options(p: argparse.ArgumentParser, speeds: list[float],
-                          default_preset: str | None = "passenger_car") -> None:
-    """Damper, vehicle, and the classes x speeds x duration of the random-road studies."""
+                          default_preset: str | None = "passenger_car", full_car: bool = False) -> None:
+    """Damper, vehicle (``full_car``: a full car too), and the classes x speeds x duration of
+    the random-road studies."""
     add_damper_options(p, default_preset)
-    add_vehicle_options(p)
+    add_vehicle_options(p, full_car)
     p.add_argument("--classes", type=road_classes, default=["B", "C", "D"], metavar="CLASS",
                    help="ISO 8608 classes A-H (either case), comma separated")
     p.add_argument("--speeds", type=speed_list, default=speeds, metavar="KMH",
@@ -389,11 +394,74 @@ def load_damper(args: argparse.Namespace):
     return load_parameters(args.damper)
 
 
-def load_vehicle(args: argparse.Namespace):
-    """The vehicle parameters ``--vehicle-preset`` / ``--vehicle`` name."""
-    from qcar.envs import load_vehicle as load, vehicle_preset
+FULL_CAR_VEHICLE = "full_car"
+"""``--vehicle full_car``: the shipped full car (``envs/presets/full_car/passenger_car.toml``),
+unless a file of that name is there."""
 
-    return load(args.vehicle) if args.vehicle is not None else vehicle_preset(args.vehicle_preset)
+_FULL_CAR_TABLES = ("body", "geometry")  # what a full-car file has and a quarter-car file has not
+_QUARTER_CAR_TABLES = ("masses", "suspension")
+
+
+def vehicle_kind(path: Path) -> str | None:
+    """What a vehicle parameter file holds, by its tables: ``"full"`` (a full car: [body] and
+    [geometry]), ``"quarter"`` ([masses] or [suspension]) or None (neither).
+
+    Raises
+    ------
+    ParameterError
+        The file cannot be read or is not TOML (naming it).
+    """
+    tables = set(_tables(path))
+    if set(_FULL_CAR_TABLES) <= tables:
+        return "full"
+    if tables & set(_QUARTER_CAR_TABLES):
+        return "quarter"
+    return None
+
+
+def load_vehicle(args: argparse.Namespace, full_car: bool = False):
+    """The vehicle parameters ``--vehicle-preset`` / ``--vehicle`` name.
+
+    With ``full_car`` (a study that takes either car) ``--vehicle`` may name a full car:
+    :data:`FULL_CAR_VEHICLE` or a file with the full car's tables (:func:`vehicle_kind`),
+    which gives a :class:`qcar.envs.full_car.FullCarParameters`; a file of neither kind is
+    refused naming it. Without, a full car is refused naming the command; every other file
+    goes to the quarter car's loader, as it always did.
+    """
+    from qcar.envs import full_car_preset, load_full_car, load_vehicle as load, vehicle_preset
+
+    if args.vehicle is None:
+        return vehicle_preset(args.vehicle_preset)
+    path = args.vehicle
+    if path.is_file():
+        kind = vehicle_kind(path)
+    elif not path.exists() and str(path) == FULL_CAR_VEHICLE:
+        kind = "full"
+    elif full_car and not path.exists():
+        raise ValueError(f"--vehicle {path}: no such file (give a vehicle parameter file, or {FULL_CAR_VEHICLE} for "
+                         "the shipped full car)")
+    else:
+        kind = "quarter"  # the quarter car's loader says what is wrong with it
+    if kind == "full" and not full_car:
+        raise ValueError(f"--vehicle {path}: a full car; qcar {getattr(args, 'command', '')} takes a quarter car only "
+                         "(qcar ride, bump, road, freq, sweep and uncertainty take either)")
+    if kind == "full":
+        return load_full_car(path) if path.is_file() else full_car_preset()
+    if kind is None and full_car:
+        with_tables = ", ".join(f"[{t}]" for t in _tables(path)) or "no tables"
+        raise ValueError(
+            f"--vehicle {path}: neither a quarter-car nor a full-car parameter file (a quarter-car file has the "
+            f"tables [{_QUARTER_CAR_TABLES[0]}] and [{_QUARTER_CAR_TABLES[1]}], see envs/presets/passenger_car.toml; "
+            f"a full-car file [{_FULL_CAR_TABLES[0]}] and [{_FULL_CAR_TABLES[1]}], see "
+            f"envs/presets/full_car/passenger_car.toml); it has {with_tables}")
+    return load(path)
+
+
+def _tables(path: Path) -> list[str]:
+    """The top-level tables of a TOML file (a ParameterError naming it if it cannot be read)."""
+    from qcar.parameter_files import read_toml
+
+    return [k for k, v in read_toml(path, "vehicle parameter file").items() if isinstance(v, dict)]
 
 
 def bases(args: argparse.Namespace) -> dict:
@@ -402,7 +470,9 @@ def bases(args: argparse.Namespace) -> dict:
 
     from qcar.damper.parameters import to_dict
 
-    return {"damper_base": to_dict(load_damper(args)), "vehicle_base": dataclasses.asdict(load_vehicle(args))}
+    # the sweep and Monte-Carlo plans take a full-car base vehicle too
+    return {"damper_base": to_dict(load_damper(args)),
+            "vehicle_base": dataclasses.asdict(load_vehicle(args, full_car=True))}
 
 
 def scenario(args: argparse.Namespace) -> dict:

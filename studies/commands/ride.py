@@ -21,6 +21,33 @@ COLUMNS = (
     Column("comfort (ISO 2631-1 Annex C)", "", 0, lambda c: c.figures["comfort"], align="<", sep="  "),
 )
 
+FULL_CAR_COLUMNS = (
+    Column("case", "", 12, lambda c: c.name),
+    Column("speed", "km/h", 6, lambda c: 3.6 * c.speed, ".0f"),
+    Column("IRI", "m/km", 6, lambda c: c.iri, ".2f"),
+    Column("a_w", "m/s2", 6, lambda c: c.figures["a_w_m_s2"], ".3f"),
+    Column("a_v", "m/s2", 6, lambda c: c.figures["a_v_m_s2"], ".3f"),
+    Column("VDV", "m/s^1.75", 8, lambda c: c.figures["vdv_m_s1_75"], ".3f"),
+    Column("SEAT", "-", 5, lambda c: c.figures["seat_effective_amplitude_transmissibility"], ".2f"),
+    Column("pitch", "deg rms", 7, lambda c: c.figures["rms_pitch_deg"], ".2f"),
+    Column("roll", "deg rms", 7, lambda c: c.figures["rms_roll_deg"], ".2f"),
+    Column("comfort at the seat (ISO 2631-1 Annex C, a_v)", "", 0, lambda c: c.figures["comfort"], align="<",
+           sep="  "),
+)
+"""The full car's seat: a_w (seat surface, Wk), the vibration total value a_v, VDV, SEAT and
+the body's RMS pitch and roll."""
+
+
+def _corner_columns() -> tuple[Column, ...]:
+    from qcar.envs.full_car import CORNERS
+
+    def stroke(c, k):
+        return 1e3 * max(c.corners[k]["peak_compression_m"], c.corners[k]["peak_rebound_m"])
+
+    return (Column("case", "", 12, lambda c: c.name),
+            *(Column(f"DLC {k}", "-", 6, lambda c, k=k: c.corners[k]["dlc"], ".3f") for k in CORNERS),
+            *(Column(f"stroke {k}", "mm peak", 9, lambda c, k=k: stroke(c, k), ".1f") for k in CORNERS))
+
 
 def add_parser(subparsers) -> None:
     p = subcommand(
@@ -29,10 +56,14 @@ def add_parser(subparsers) -> None:
                     "class B at 100 km/h, C at 80 km/h and D at 50 km/h: ISO 2631-1 comfort (a_w, VDV, MTVV, "
                     "Annex C reaction), road holding (DLC, minimum load, lift-off), working space and damper "
                     "figures, each road described by its IRI. Writes results.csv (a row per case, written as "
-                    "it finishes), summary.json and ride.png into --out, and prints a table.",
+                    "it finishes), summary.json and ride.png into --out, and prints a table. With a full car "
+                    "(--vehicle full_car or a full-car file) the hump lies across the lane and the ISO roads "
+                    "have two tracks: comfort at the driver's seat (a_w at the seat surface, the vibration total "
+                    "value a_v, VDV, SEAT, pitch and roll), road holding and strokes per corner in corners.csv "
+                    "(a row per case and corner) and ride_corners.png.",
     )
     add_damper_options(p)
-    add_vehicle_options(p)
+    add_vehicle_options(p, full_car=True)
     p.add_argument("--duration", type=positive("s"), default=20.0, metavar="S",
                    help="simulated time per random-road case [s] (> 3 s; the first 2 s are left out)")
     p.add_argument("--seed", type=seed, default=0, help="seed of the random roads (reproducible), >= 0")
@@ -41,20 +72,25 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from qcar.studies.bump import is_full_car
     from qcar.studies.ride import DEFAULT_CASES, RideWriter, run_ride
 
     damper_params = load_damper(args)
-    vehicle = load_vehicle(args)
+    vehicle = load_vehicle(args, full_car=True)
+    full = is_full_car(vehicle)
     random = [speed for _, road, speed in DEFAULT_CASES if len(road) == 1]  # the others drive a fixed time
     check_duration(args.duration, vehicle.simulation.timestep, runs=len(random), speed_kmh=max(random),
                    speed_option="the case speed")
     check_out(args.out)
-    writer = RideWriter(args.out, args.histories)
+    writer = RideWriter(args.out, args.histories, full_car=full)
     started = time.perf_counter()
     result, files = stream(writer, lambda: run_ride(
         vehicle, damper_params, fidelity=args.fidelity, duration=args.duration, seed=args.seed,
         contact_length=args.contact_length, on_case=writer.case))
     print(f"vehicle {vehicle.name}, damper {result.settings['damper']} ({args.fidelity})")
-    print_table(COLUMNS, result.cases)
+    print_table(FULL_CAR_COLUMNS if full else COLUMNS, result.cases)
+    if full:
+        print("\nper corner")
+        print_table(_corner_columns(), result.cases)
     print(f"\nwrote {len(files)} files to {args.out} in {time.perf_counter() - started:.1f} s")
     return 0

@@ -17,6 +17,29 @@ COLUMNS = (
     Column("comfort", "", 0, lambda c: c.figures["comfort"], align="<", sep="  "),
 )
 
+FULL_CAR_COLUMNS = (
+    Column("class", "", 5, lambda c: c.road_class),
+    Column("speed", "km/h", 6, lambda c: 3.6 * c.speed, ".0f"),
+    Column("IRI", "m/km", 6, lambda c: c.iri, ".2f"),
+    Column("a_w", "m/s2", 6, lambda c: c.figures["a_w_m_s2"], ".3f"),
+    Column("a_v", "m/s2", 6, lambda c: c.figures["a_v_m_s2"], ".3f"),
+    Column("VDV", "", 6, lambda c: c.figures["vdv_m_s1_75"], ".3f"),
+    Column("SEAT", "-", 5, lambda c: c.figures["seat_effective_amplitude_transmissibility"], ".2f"),
+    Column("pitch", "deg rms", 7, lambda c: c.figures["rms_pitch_deg"], ".2f"),
+    Column("roll", "deg rms", 7, lambda c: c.figures["rms_roll_deg"], ".2f"),
+    Column("comfort (a_v)", "", 0, lambda c: c.figures["comfort"], align="<", sep="  "),
+)
+"""The full car's seat: a_w (seat surface), a_v, VDV, SEAT and the body's RMS pitch and roll."""
+
+
+def _corner_columns() -> tuple[Column, ...]:
+    from qcar.envs.full_car import CORNERS
+
+    return (Column("class", "", 5, lambda c: c.road_class), Column("speed", "km/h", 6, lambda c: 3.6 * c.speed, ".0f"),
+            *(Column(f"DLC {k}", "-", 6, lambda c, k=k: c.corners[k]["dlc"], ".3f") for k in CORNERS),
+            *(Column(f"stroke {k}", "mm rms", 9, lambda c, k=k: 1e3 * c.corners[k]["rms_stroke_m"], ".1f")
+              for k in CORNERS))
+
 
 def add_parser(subparsers) -> None:
     p = subcommand(
@@ -24,30 +47,38 @@ def add_parser(subparsers) -> None:
         description="The quarter car over ISO 8608 random roads, every class at every speed (the same road "
                     "per class): ISO 2631-1 comfort, road holding, working space and damper figures; PSDs of "
                     "body acceleration and tyre load; a_w and DLC against speed. Writes results.csv, "
-                    "summary.json, road_psd.png and road_speed.png into --out.",
+                    "summary.json, road_psd.png and road_speed.png into --out. With a full car (--vehicle full_car "
+                    "or a full-car file) the roads have two tracks: comfort at the driver's seat (a_w at the seat "
+                    "surface, a_v, VDV, SEAT, pitch and roll) and per corner (corners.csv, road_corners.png) road "
+                    "holding, strokes and tyre-load PSDs.",
     )
-    add_road_grid_options(p, speeds=[30.0, 60.0, 90.0, 120.0])
+    add_road_grid_options(p, speeds=[30.0, 60.0, 90.0, 120.0], full_car=True)
     p.add_argument("--seed", type=seed, default=0, help="seed of the random roads (reproducible), >= 0")
     add_out_option(p, "results/road")
     add_histories_option(p)
 
 
 def run(args) -> int:
+    from qcar.studies.bump import is_full_car
     from qcar.studies.road import RoadWriter, run_road
 
     damper_params = load_damper(args)
-    vehicle = load_vehicle(args)
+    vehicle = load_vehicle(args, full_car=True)
+    full = is_full_car(vehicle)
     # every case's run is kept to the end (its PSDs and the figures)
     check_duration(args.duration, vehicle.simulation.timestep, runs=len(args.classes) * len(args.speeds),
                    speed_kmh=max(args.speeds))
     check_out(args.out)
-    writer = RoadWriter(args.out, args.histories)
+    writer = RoadWriter(args.out, args.histories, full_car=full)
     settings = {"classes": args.classes, "speeds_km_h": args.speeds, "duration_s": args.duration,
                 "seed": args.seed, "fidelity": args.fidelity, "vehicle": vehicle.name, "damper": damper_params.name,
                 "contact_length_m": args.contact_length}
     cases, files = stream(writer, lambda: run_road(
         vehicle, damper_params, fidelity=args.fidelity, classes=args.classes, speeds=args.speeds,
         duration=args.duration, seed=args.seed, contact_length=args.contact_length, on_case=writer.case), settings)
-    print_table(COLUMNS, cases)
+    print_table(FULL_CAR_COLUMNS if full else COLUMNS, cases)
+    if full:
+        print("\nper corner")
+        print_table(_corner_columns(), cases)
     print(f"\nwrote {len(files)} files to {args.out}")
     return 0
