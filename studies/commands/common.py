@@ -318,7 +318,8 @@ def add_histories_option(p: argparse.ArgumentParser) -> None:
     """``--histories``: each case's time histories as a CSV."""
     p.add_argument("--histories", action="store_true",
                    help="also write each case's time histories (body and wheel motion, stroke, forces, pressures; "
-                        "a row per physics step, SI units) as histories/<case>.csv, each as its case finishes")
+                        "a row per physics step, SI units) as histories/<case>.csv, each as its case finishes; "
+                        "a full car's as one file per corner and <case>_body.csv")
 
 
 def add_road_grid_options(p: argparse.ArgumentParser, speeds: list[float],

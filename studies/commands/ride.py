@@ -79,8 +79,9 @@ def run(args) -> int:
     vehicle = load_vehicle(args, full_car=True)
     full = is_full_car(vehicle)
     random = [speed for _, road, speed in DEFAULT_CASES if len(road) == 1]  # the others drive a fixed time
-    check_duration(args.duration, vehicle.simulation.timestep, runs=len(random), speed_kmh=max(random),
-                   speed_option="the case speed")
+    # a full car's run holds four corners' histories
+    check_duration(args.duration, vehicle.simulation.timestep, runs=len(random) * (4 if full else 1),
+                   speed_kmh=max(random), speed_option="the case speed")
     check_out(args.out)
     writer = RideWriter(args.out, args.histories, full_car=full)
     started = time.perf_counter()

@@ -65,9 +65,9 @@ def run(args) -> int:
     damper_params = load_damper(args)
     vehicle = load_vehicle(args, full_car=True)
     full = is_full_car(vehicle)
-    # every case's run is kept to the end (its PSDs and the figures)
-    check_duration(args.duration, vehicle.simulation.timestep, runs=len(args.classes) * len(args.speeds),
-                   speed_kmh=max(args.speeds))
+    # every case's run is kept to the end (its PSDs and the figures); a full car's holds four corners
+    check_duration(args.duration, vehicle.simulation.timestep,
+                   runs=len(args.classes) * len(args.speeds) * (4 if full else 1), speed_kmh=max(args.speeds))
     check_out(args.out)
     writer = RoadWriter(args.out, args.histories, full_car=full)
     settings = {"classes": args.classes, "speeds_km_h": args.speeds, "duration_s": args.duration,
