@@ -16,10 +16,11 @@ mass's transfer goes through the springs, bars and dampers, so at steady state e
 carries ``K_axle phi / t_axle`` (:meth:`RollTheory.load_transfer`).
 
 The force is set between holds of the drive (:data:`CONTROL_PERIOD`): a zero-order hold, the
-value at the hold's start kept over it. Holding every physics step costs about 47 us per
-step, every 2 steps 27 us, every 10 steps 15 us (the passenger car on the dynamic damper);
-2 ms is 1/300 of the 1.5 Hz roll mode's period and the semi-active valve's lag is 15 ms, so
-the 2 ms hold loses nothing a 1 ms one would show.
+value at the hold's start kept over it. Holding every physics step costs about 55 us per
+step, every 2 steps 31 us, every 10 steps 12 us (the passenger car on the dynamic CDC damper
+at a fixed command; the roll skyhook's four force-map look-ups per hold make it 97, 53 and
+16 us). 2 ms is 1/300 of the 1.5 Hz roll mode's period and a seventh of the semi-active
+valve's 15 ms lag, so the 2 ms hold loses nothing a 1 ms one would show.
 
 Sign convention: a left-hand turn, ``a_y > 0`` towards +y (left). The body leans out of the
 turn, ``phi > 0`` (left side up, the model's roll), and load goes to the outside (right)
@@ -66,16 +67,18 @@ from qcar.envs.full_car import CORNERS, FullCarParameters, full_car_preset
 from qcar.envs.full_car_simulator import FullCar, FullCarResult
 from qcar.envs.metrics import settling_time
 from qcar.envs.semi_active import default_damper_params
+from qcar.envs.simulator import RECORD
 from qcar.envs.two_track import event_two_track
 from qcar.envs.vehicle import GRAVITY
 from qcar.parameter_files import finite_positive
 
-from ._output import CsvAppender, StudyWriter, history_name
+from ._output import CsvAppender, StudyWriter, history_name, write_history
 
-__all__ = ["CONTROL_PERIOD", "DEFAULT_COMMANDS", "INPUTS", "MAX_LATERAL_G", "MAX_SWEEP_FREQUENCY", "RollCase",
-           "RollResult", "RollTheory", "RollWriter", "compare_with_passive", "drive_lateral", "gas_spring_rate",
-           "lateral_profile", "make_full_car", "plot_load_transfer", "plot_roll", "plot_sweep", "roll_skyhook",
-           "roll_theory", "run_roll", "sine_dwell", "step_figures"]
+__all__ = ["CONTROL_PERIOD", "DEFAULT_COMMANDS", "INPUTS", "MAX_LATERAL_G", "MAX_SWEEP_FREQUENCY",
+           "MIN_SWEEP_FREQUENCY", "RollCase", "RollResult", "RollTheory", "RollWriter", "compare_with_passive",
+           "drive_lateral", "gas_spring_rate", "lateral_profile", "make_full_car", "plot_load_transfer", "plot_roll",
+           "plot_sweep", "roll_skyhook", "roll_theory", "run_roll", "sine_dwell", "step_figures",
+           "write_roll_histories"]
 
 INPUTS = ("step", "ramp", "sweep")
 MAX_LATERAL_G = 1.2
@@ -84,6 +87,9 @@ about 1.0-1.2 g; beyond it a car slides and there is no steady cornering to load
 MAX_SWEEP_FREQUENCY = 10.0
 """The highest sweep frequency [Hz]: steering and cornering inputs lie below about 5 Hz; from
 about 12 Hz on the wheels hop (a lateral load is no longer what excites the car)."""
+MIN_SWEEP_FREQUENCY = 0.02
+"""The lowest sweep frequency [Hz]: a cycle of 50 s; slower, the car is in steady cornering,
+which the step's steady state gives."""
 DEFAULT_COMMANDS = (0.0, 0.25, 0.5, 0.75, 1.0)
 """Fixed valve commands of the passive front (0 hardest, 1 softest)."""
 CONTROL_PERIOD = 0.002
@@ -266,13 +272,13 @@ def lateral_profile(kind: str, lateral_g: float, timestep: float, ramp_time: flo
 
     The times it is read at are the holds' starts, multiples of ``timestep`` [s]: half a
     step's tolerance keeps the rounding of ``k h`` from moving the step a hold later.
+    ``ramp_time`` [s] is the ramp's rise time.
     """
     level = lateral_g * GRAVITY
-    begin = REST - 0.5 * timestep
     if kind == "step":
-        return lambda t: level if t >= begin else 0.0
+        return lambda t: level if t >= REST - 0.5 * timestep else 0.0
     if kind == "ramp":
-        return lambda t: level * min(max((t - begin) / ramp_time, 0.0), 1.0)
+        return lambda t: level * min(max((t - REST) / ramp_time, 0.0), 1.0)
     raise ValueError(f"input {kind!r}: a profile is a step or a ramp (a sweep is sine_dwell's)")
 
 
@@ -294,13 +300,12 @@ def drive_lateral(car: FullCar, acceleration: Callable[[float], float], duration
     steps = max(1, int(round(period / h)))
     vehicle = car.vehicle
     road = event_two_track([], SPEED * duration + vehicle.geometry.wheelbase + 1.0, dx=_ROAD_DX)
-    lever = [vehicle.corner_position(c)[1] for c in CORNERS]
     signals = [{"body_velocity": 0.0, "stroke_velocity": 0.0} for _ in CORNERS]
     command = _commands(controller, signals)
     drive = car.drive(road, SPEED, duration, command=command, record_pressures=False)
     load = car.data.xfrc_applied[mujoco.mj_name2id(car.model, mujoco.mjtObj.mjOBJ_BODY, "body")]
     held = np.zeros(drive.n_steps)
-    track, done = vehicle.geometry.front_track, 0
+    done = 0
     try:
         while done < drive.n_steps:
             count = min(steps, drive.n_steps - done)
@@ -309,15 +314,24 @@ def drive_lateral(car: FullCar, acceleration: Callable[[float], float], duration
             load[1] = -vehicle.body.mass * a_y
             drive.hold(command, count)
             done += count
-            sample = drive.last_corners
-            roll_rate = (sample[0, 2] - sample[1, 2]) / track  # the front corners' body velocities differ by t phi'
-            for signal, y, corner in zip(signals, lever, sample):
-                signal["body_velocity"] = y * roll_rate
-                signal["stroke_velocity"] = float(corner[7])
+            _measure_roll(signals, drive.last_corners, vehicle)
             command = _commands(controller, signals)
     finally:
         load[:] = 0.0  # the car's next drive starts unloaded
     return drive.result(), held
+
+
+_BODY_VELOCITY, _STROKE_VELOCITY = RECORD.index("body_velocity"), RECORD.index("stroke_velocity")
+
+
+def _measure_roll(signals: list[dict], sample: np.ndarray, vehicle: FullCarParameters) -> None:
+    """Each corner's roll skyhook signals from the drive's last sample: the body velocity due
+    to roll alone, ``y_i phi'``, and the stroke velocity [m/s]."""
+    # the front corners' body velocities differ by t_f phi' (heave and pitch are common to both)
+    roll_rate = (sample[0, _BODY_VELOCITY] - sample[1, _BODY_VELOCITY]) / vehicle.geometry.front_track
+    for signal, corner, values in zip(signals, CORNERS, sample):
+        signal["body_velocity"] = vehicle.corner_position(corner)[1] * roll_rate
+        signal["stroke_velocity"] = float(values[_STROKE_VELOCITY])
 
 
 def _load_transfer(run: FullCarResult) -> tuple[np.ndarray, np.ndarray]:
@@ -384,10 +398,13 @@ def _phasor(t: np.ndarray, y: np.ndarray, frequency: float) -> complex:
 def sine_dwell(car: FullCar, controller: Controller, frequency: float, lateral_g: float,
                settle: float = DEFAULT_SWEEP_SETTLE, period: float = CONTROL_PERIOD) -> dict:
     """One sweep frequency: ``a_y = lateral_g g sin(2 pi f t)`` from rest, ``settle`` [s],
-    then whole cycles (at least :data:`SWEEP_MEASURE` s), whose fundamentals give the roll
-    angle per g [deg/g] and its phase [deg] (negative: lagging), and each axle's load
-    transfer per g [N/g], against the held input's own fundamental (so the hold's half-period
-    delay is in the input, not in the car's response)."""
+    then whole cycles (at least :data:`SWEEP_MEASURE` s).
+
+    Their fundamentals give the roll angle per g [deg/g] and its phase [deg] (negative:
+    lagging) and each axle's load transfer per g [N/g], each against the held input's own
+    fundamental (so the hold's half-period delay is in the input, not in the car's
+    response); with the least tyre load over the measured cycles [N].
+    """
     cycles = max(1, math.ceil(SWEEP_MEASURE * frequency))
     duration = settle + cycles / frequency
     amplitude, w = lateral_g * GRAVITY, 2 * math.pi * frequency
@@ -399,7 +416,9 @@ def sine_dwell(car: FullCar, controller: Controller, frequency: float, lateral_g
     front, rear = (_phasor(t, x[window], frequency) / a_y for x in _load_transfer(run))
     return {"frequency_Hz": frequency, "roll_gain_deg_g": math.degrees(abs(roll)),
             "roll_phase_deg": math.degrees(np.angle(roll)), "load_transfer_front_N_per_g": abs(front),
-            "load_transfer_rear_N_per_g": abs(rear)}
+            "load_transfer_rear_N_per_g": abs(rear),
+            # 0: an inside wheel lifted, where the car is no longer the linear one of the formula
+            "min_tyre_load_N": float(run.tyre_force[:, window].min())}
 
 
 def _sweep_figures(points: list[dict]) -> dict:
@@ -407,7 +426,8 @@ def _sweep_figures(points: list[dict]) -> dict:
     return {"low_frequency_Hz": points[0]["frequency_Hz"], "low_frequency_gain_deg_g": points[0]["roll_gain_deg_g"],
             "peak_gain_frequency_Hz": peak["frequency_Hz"], "peak_gain_deg_g": peak["roll_gain_deg_g"],
             "high_frequency_Hz": points[-1]["frequency_Hz"],
-            "high_frequency_gain_deg_g": points[-1]["roll_gain_deg_g"]}
+            "high_frequency_gain_deg_g": points[-1]["roll_gain_deg_g"],
+            "min_tyre_load_N": min(p["min_tyre_load_N"] for p in points)}
 
 
 # ---- the study ---------------------------------------------------------------------------
@@ -513,6 +533,9 @@ def _check_settings(kind, lateral_g, duration, ramp_time, frequencies, commands)
             raise ValueError("a sweep needs at least one frequency")
         for f in frequencies:
             _check("frequency", f, 0.0, MAX_SWEEP_FREQUENCY, "Hz", "above it the wheels hop")
+            if f < MIN_SWEEP_FREQUENCY:
+                raise ValueError(f"frequency = {f!r} Hz must be at least {MIN_SWEEP_FREQUENCY:g} Hz (slower is "
+                                 "steady cornering: see the step's steady state)")
         if list(frequencies) != sorted(set(frequencies)):
             raise ValueError(f"frequencies {list(frequencies)!r} Hz must increase")
     for u in commands:
@@ -631,7 +654,7 @@ def plot_roll(cases: Sequence[RollCase], theory: RollTheory, axes=None):
         axes[1].plot(c.run.time, np.degrees(c.run.roll_rate), **_style(c))
     if cases:
         steady = math.degrees(theory.gradient * cases[0].lateral_g * GRAVITY)
-        axes[0].axhline(steady, color="0.5", lw=0.8, ls=":", label=f"formula {steady:.3g} deg")
+        axes[0].axhline(steady, color="0.5", lw=0.8, ls=":", label=f"formula {steady:.4g} deg")
     axes[0].set_ylabel("roll angle [deg]")
     axes[1].set_ylabel("roll rate [deg/s]")
     axes[1].set_xlabel("time [s]")
@@ -694,27 +717,30 @@ STEP_COLUMNS = ["case", "command", "steady_roll_deg", "roll_gradient_deg_g", "gr
                 "overshoot_pct", "settling_time_s", "peak_roll_deg", "peak_roll_rate_deg_s",
                 "peak_load_transfer_front_N", "peak_load_transfer_rear_N", "min_tyre_load_N", "settled"]
 SWEEP_COLUMNS = ["case", "command", "low_frequency_Hz", "low_frequency_gain_deg_g", "peak_gain_frequency_Hz",
-                 "peak_gain_deg_g", "high_frequency_Hz", "high_frequency_gain_deg_g"]
+                 "peak_gain_deg_g", "high_frequency_Hz", "high_frequency_gain_deg_g", "min_tyre_load_N"]
 SWEEP_POINT_COLUMNS = ["case", "command", "frequency_Hz", "roll_gain_deg_g", "roll_phase_deg",
-                       "load_transfer_front_N_per_g", "load_transfer_rear_N_per_g"]
+                       "load_transfer_front_N_per_g", "load_transfer_rear_N_per_g", "min_tyre_load_N"]
 _OUTPUTS = ("roll.png", "load_transfer.png", "sweep.png", "sweep.csv")  # every input's, removed at the start
 
 
-def write_roll_history(case: RollCase, path: Path) -> Path:
-    """A step or ramp case's time histories as a tidy CSV, a row per physics step (SI units;
-    per-corner columns end in the corner's name), written through a temporary file."""
+def write_roll_histories(case: RollCase, folder: Path) -> list[Path]:
+    """A step or ramp case's time histories, a row per physics step (SI units), as the other
+    full-car studies write them: each corner's quarter-car columns (``<case>_fl.csv`` ...,
+    :func:`qcar.studies._output.write_history`) and the body's with the lateral load
+    (``<case>_body.csv``), each through a temporary file."""
     run = case.run
+    paths = [write_history(run.corner(corner), folder / history_name(case.name, corner)) for corner in CORNERS]
+    front, rear = _load_transfer(run)
     columns = {"time_s": run.time, "lateral_acceleration_m_s2": case.lateral_acceleration, "heave_m": run.heave,
-               "pitch_rad": run.pitch, "roll_rad": run.roll, "roll_rate_rad_s": run.roll_rate}
-    for name, values in (("stroke_m", run.stroke), ("stroke_velocity_m_s", run.stroke_velocity),
-                         ("damper_force_N", run.damper_force), ("tyre_force_N", run.tyre_force),
-                         ("command", run.command)):
-        columns.update({f"{name}_{corner}": values[i] for i, corner in enumerate(CORNERS)})
-    tmp = Path(path).with_suffix(".csv.tmp")
+               "pitch_rad": run.pitch, "roll_rad": run.roll, "roll_rate_rad_s": run.roll_rate,
+               "roll_acceleration_rad_s2": run.roll_acceleration, "load_transfer_front_N": front,
+               "load_transfer_rear_N": rear}
+    path = folder / history_name(case.name, "body")
+    tmp = path.with_suffix(".csv.tmp")
     np.savetxt(tmp, np.column_stack(list(columns.values())), delimiter=",", header=",".join(columns), comments="",
                fmt="%.9g")
     os.replace(tmp, path)
-    return Path(path)
+    return paths + [path]
 
 
 class RollWriter(StudyWriter):
@@ -732,7 +758,7 @@ class RollWriter(StudyWriter):
         if self._points is not None:
             self._points.rows([[p[c] for c in SWEEP_POINT_COLUMNS] for p in case.sweep])
         if self.histories is not None and case.run is not None:
-            write_roll_history(case, self.histories / history_name(case.name))
+            write_roll_histories(case, self.histories)
 
     def finish(self, result: RollResult | None, settings: dict, interrupted: bool = False,
                error: str | None = None) -> list[Path]:

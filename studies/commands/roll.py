@@ -6,8 +6,9 @@ import argparse
 import math
 from pathlib import Path
 
-from .common import (Column, add_damper_options, add_histories_option, add_out_option, check_duration, check_out,
-                     command_list, load_damper, positive, print_table, stream, subcommand)
+from .common import (FULL_CAR_VEHICLE, Column, add_damper_options, add_histories_option, add_out_option,
+                     check_duration, check_out, command_list, load_damper, load_vehicle, positive, print_table, stream,
+                     subcommand)
 
 MAX_F_POINTS = 50
 """The most sweep frequencies: each is a drive of its own (several seconds of simulation)."""
@@ -80,7 +81,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--duration", type=positive("s"), default=None, metavar="S",
                    help="simulated time of a step or ramp run [s] (default 5); with --input sweep the time each "
                         "frequency settles before its measured cycles (default 5)%(default).0s")
-    p.add_argument("--f-min", type=positive("Hz"), default=0.1, metavar="HZ", help="lowest sweep frequency [Hz]")
+    p.add_argument("--f-min", type=positive("Hz"), default=0.1, metavar="HZ",
+                   help="lowest sweep frequency [Hz], at least 0.02")
     p.add_argument("--f-max", type=positive("Hz"), default=4.0, metavar="HZ",
                    help="highest sweep frequency [Hz], at most 10")
     p.add_argument("--f-points", type=f_points, default=12, metavar="N",
@@ -88,31 +90,37 @@ def add_parser(subparsers) -> None:
     p.add_argument("--commands", type=command_list, default=[0.0, 0.25, 0.5, 0.75, 1.0], metavar="U",
                    help="fixed valve commands of the passive cases, comma separated, each in [0, 1] (0 hardest)")
     p.add_argument("--no-controller", action="store_true", help="leave out the roll skyhook")
-    p.add_argument("--full-car", type=Path, default=None, metavar="FILE.toml",
-                   help="full-car parameter file in SI units (default: the passenger_car full-car preset, "
-                        "envs/presets/full_car/passenger_car.toml)")
+    p.add_argument("--vehicle", type=Path, default=None, metavar="FILE.toml",
+                   help="full-car parameter file in SI units (its [body] and [geometry] tables; default: the "
+                        "shipped full car, envs/presets/full_car/passenger_car.toml)")
     add_damper_options(p, default_preset=None)
     add_out_option(p, "results/roll")
     add_histories_option(p)
 
 
-def _load_full_car(path: Path | None):
-    from qcar.envs import full_car_preset, load_full_car
+def _load_full_car(args) -> object:
+    """The full car ``--vehicle`` names (the shared loader: a quarter car is refused)."""
+    from qcar.envs import FullCarParameters, full_car_preset
 
-    if path is None:
+    if args.vehicle is None:
         return full_car_preset()
-    if not path.is_file():
-        raise ValueError(f"--full-car {path}: no such file (a full-car TOML: see "
-                         "envs/presets/full_car/passenger_car.toml)")
-    return load_full_car(path)
+    vehicle = load_vehicle(argparse.Namespace(vehicle=args.vehicle, vehicle_preset=None, command="roll"),
+                           full_car=True)
+    if not isinstance(vehicle, FullCarParameters):
+        raise ValueError(f"--vehicle {args.vehicle}: a quarter car; qcar roll takes a full car (its [body] and "
+                         f"[geometry] tables), or {FULL_CAR_VEHICLE}")
+    return vehicle
 
 
 def _frequencies(args) -> list[float]:
     """The sweep's frequencies [Hz], checked against each other and the study's limit."""
     import numpy as np
 
-    from qcar.studies.roll import MAX_SWEEP_FREQUENCY
+    from qcar.studies.roll import MAX_SWEEP_FREQUENCY, MIN_SWEEP_FREQUENCY
 
+    if args.f_min < MIN_SWEEP_FREQUENCY:
+        raise ValueError(f"--f-min {args.f_min:g} Hz: below {MIN_SWEEP_FREQUENCY:g} Hz (a cycle of "
+                         f"{1 / MIN_SWEEP_FREQUENCY:g} s; slower is steady cornering: see --input step)")
     if args.f_max > MAX_SWEEP_FREQUENCY:
         raise ValueError(f"--f-max {args.f_max:g} Hz: above {MAX_SWEEP_FREQUENCY:g} Hz (the wheels hop from "
                          "about 12 Hz; cornering inputs lie below 5 Hz)")
@@ -147,7 +155,7 @@ def _check_time(args, vehicle) -> None:
 def run(args) -> int:
     from qcar.studies.roll import RollWriter, run_roll
 
-    vehicle = _load_full_car(args.full_car)
+    vehicle = _load_full_car(args)
     damper_params = load_damper(args)
     frequencies = _frequencies(args) if args.input_kind == "sweep" else []
     _check_time(args, vehicle)
