@@ -22,8 +22,7 @@ import numpy as np
 from qcar.damper import Damper, DynamicDamper
 
 from .full_car import CORNERS, FullCarParameters, build_full_car_model, full_car_layout, full_car_preset
-from .metrics import (basic_method_valid, comfort_reaction, crest_factor, damper_work, dynamic_load_coefficient,
-                      lift_off, running_rms, weighted, working_space)
+from .metrics import comfort_figures, comfort_reaction, corner_figures, weighted
 from .roads import road_input
 from .seat import SeatParameters, seat_accelerations, seat_effective_amplitude_transmissibility, seat_response, \
     seat_ride_summary
@@ -404,25 +403,14 @@ def full_car_ride_summary(run: FullCarResult, vehicle: FullCarParameters, *, ski
     surface = seat_response(floor["z"], dt, seat)
     axes = seat_ride_summary(dt, skip=skip, x=floor["x"], y=floor["y"], z=surface, pitch=run.pitch_acceleration,
                              roll=run.roll_acceleration)
-    aw_signal = weighted(surface, dt, "Wk")[keep]
-    aw = float(np.sqrt(np.mean(aw_signal**2)))
-    mtvv = float(running_rms(aw_signal, dt).max())
-    vdv_value = axes["axes"]["z"]["vdv"]
-    crest = crest_factor(aw_signal)
-    valid = basic_method_valid(aw, mtvv, vdv_value, crest, aw_signal.size * dt)
+    out = comfort_figures(weighted(surface, dt, "Wk")[keep], dt)
     total = axes["vibration_total_value_m_s2"]
-    out = {
-        "a_w_m_s2": aw,
-        "vdv_m_s1_75": vdv_value,
-        "mtvv_m_s2": mtvv,
-        "crest_factor": crest,
-        "basic_method_valid": valid,
-        "a_v_m_s2": total,
-        "comfort": comfort_reaction(total) + ("" if valid else " (a_v understates: see VDV, MTVV)"),
-        "seat_floor_a_w_m_s2": float(np.sqrt(np.mean(weighted(floor["z"], dt, "Wk")[keep] ** 2))),
-        "seat_effective_amplitude_transmissibility": seat_effective_amplitude_transmissibility(
-            floor["z"], surface, dt, skip=skip),
-    }
+    out["a_v_m_s2"] = total
+    # judged on the vibration total value (ISO 2631-1 8.2.3, Annex C)
+    out["comfort"] = comfort_reaction(total) + ("" if out["basic_method_valid"] else " (a_v understates: see VDV, MTVV)")
+    out["seat_floor_a_w_m_s2"] = float(np.sqrt(np.mean(weighted(floor["z"], dt, "Wk")[keep] ** 2)))
+    out["seat_effective_amplitude_transmissibility"] = seat_effective_amplitude_transmissibility(
+        floor["z"], surface, dt, skip=skip)
     for axis in ("x", "y", "pitch", "roll"):
         out[f"a_w_{axis}"] = axes["axes"][axis]["a_w"]
     for name, angle, rate in (("pitch", run.pitch, run.pitch_rate), ("roll", run.roll, run.roll_rate)):
@@ -431,12 +419,9 @@ def full_car_ride_summary(run: FullCarResult, vehicle: FullCarParameters, *, ski
         out[f"rms_{name}_rate_deg_s"] = math.degrees(float(np.sqrt(np.mean(rate[keep] ** 2))))
     travel = vehicle.travel
     for i, corner in enumerate(run.corners):
-        force = run.tyre_force[i, keep]
-        fraction, count = lift_off(force)
-        figures = {"dlc": dynamic_load_coefficient(force, float(run.static_tyre_force[i])),
-                   "min_tyre_load_N": float(force.min()), "lift_off_fraction": fraction, "lift_off_count": count}
-        figures.update(working_space(run.stroke[i, keep], travel.compression_travel, travel.rebound_travel))
-        figures.update(damper_work(run.damper_force[i, keep], run.stroke_velocity[i, keep], dt))
+        figures = corner_figures(run.tyre_force[i, keep], float(run.static_tyre_force[i]), run.stroke[i, keep],
+                                 run.stroke_velocity[i, keep], run.damper_force[i, keep], dt,
+                                 travel.compression_travel, travel.rebound_travel)
         out.update({f"{key}_{corner}": value for key, value in figures.items()})
     # the car's road holding and strokes as one figure each: the worst corner's (the sum of
     # the dampers' power), so a full car's row has the quarter car's columns

@@ -29,7 +29,9 @@ __all__ = [
     "WEIGHTINGS",
     "WeightingFilter",
     "basic_method_valid",
+    "comfort_figures",
     "comfort_reaction",
+    "corner_figures",
     "crest_factor",
     "damper_work",
     "dynamic_load_coefficient",
@@ -411,6 +413,30 @@ def event_metrics(acceleration: np.ndarray, dt: float, event_end: float = 0.0) -
             "settling_time_s": settling_time(a, dt, after=event_end)}
 
 
+def comfort_figures(weighted_acceleration: np.ndarray, dt: float) -> dict:
+    """ISO 2631-1 figures of a weighted acceleration record: a_w, VDV, MTVV (1 s running
+    RMS), the crest factor and whether the basic method suffices (6.2, 6.3)."""
+    aw_signal = np.asarray(weighted_acceleration, dtype=float)
+    aw = float(np.sqrt(np.mean(aw_signal**2)))
+    mtvv = float(running_rms(aw_signal, dt).max())
+    vdv_value = vdv(aw_signal, dt)
+    crest = crest_factor(aw_signal)
+    return {"a_w_m_s2": aw, "vdv_m_s1_75": vdv_value, "mtvv_m_s2": mtvv, "crest_factor": crest,
+            "basic_method_valid": basic_method_valid(aw, mtvv, vdv_value, crest, aw_signal.size * dt)}
+
+
+def corner_figures(tyre_force: np.ndarray, static_force: float, stroke: np.ndarray, stroke_velocity: np.ndarray,
+                   damper_force: np.ndarray, dt: float, compression_travel: float, rebound_travel: float) -> dict:
+    """Road holding, working space and damper work of one suspension corner's record: DLC,
+    the least tyre load [N], lift-off, :func:`working_space` and :func:`damper_work`."""
+    fraction, count = lift_off(tyre_force)
+    out = {"dlc": dynamic_load_coefficient(tyre_force, static_force), "min_tyre_load_N": float(np.min(tyre_force)),
+           "lift_off_fraction": fraction, "lift_off_count": count}
+    out.update(working_space(stroke, compression_travel, rebound_travel))
+    out.update(damper_work(damper_force, stroke_velocity, dt))
+    return out
+
+
 def ride_summary(run, vehicle, *, skip: float = 0.0) -> dict:
     """Every comfort, road-holding, working-space and damper figure of a run (one dict, SI).
 
@@ -424,28 +450,12 @@ def ride_summary(run, vehicle, *, skip: float = 0.0) -> dict:
     """
     dt = run.dt
     keep = run.time >= skip
-    aw_signal = weighted(run.body_acceleration, dt, "Wk")[keep]
-    aw = float(np.sqrt(np.mean(aw_signal**2)))
-    mtvv = float(running_rms(aw_signal, dt).max())
-    fraction, count = lift_off(run.tyre_force[keep])
-    vdv_value = vdv(aw_signal, dt)
-    crest = crest_factor(aw_signal)
-    valid = basic_method_valid(aw, mtvv, vdv_value, crest, aw_signal.size * dt)
-    out = {
-        "a_w_m_s2": aw,
-        "vdv_m_s1_75": vdv_value,
-        "mtvv_m_s2": mtvv,
-        "crest_factor": crest,
-        "basic_method_valid": valid,
-        # the a_w reaction; where the basic method is not enough (shocks), MTVV and VDV rule
-        "comfort": comfort_reaction(aw) + ("" if valid else " (a_w understates: see VDV, MTVV)"),
-        "rms_body_acceleration_m_s2": float(np.sqrt(np.mean(run.body_acceleration[keep] ** 2))),
-        "dlc": dynamic_load_coefficient(run.tyre_force[keep], run.static_tyre_force),
-        "min_tyre_load_N": float(run.tyre_force[keep].min()),
-        "lift_off_fraction": fraction,
-        "lift_off_count": count,
-    }
-    out.update(working_space(run.stroke[keep], vehicle.suspension.compression_travel,
-                             vehicle.suspension.rebound_travel))
-    out.update(damper_work(run.damper_force[keep], run.stroke_velocity[keep], dt))
+    out = comfort_figures(weighted(run.body_acceleration, dt, "Wk")[keep], dt)
+    # the a_w reaction; where the basic method is not enough (shocks), MTVV and VDV rule
+    out["comfort"] = comfort_reaction(out["a_w_m_s2"]) + (
+        "" if out["basic_method_valid"] else " (a_w understates: see VDV, MTVV)")
+    out["rms_body_acceleration_m_s2"] = float(np.sqrt(np.mean(run.body_acceleration[keep] ** 2)))
+    out.update(corner_figures(run.tyre_force[keep], run.static_tyre_force, run.stroke[keep],
+                              run.stroke_velocity[keep], run.damper_force[keep], dt,
+                              vehicle.suspension.compression_travel, vehicle.suspension.rebound_travel))
     return out
