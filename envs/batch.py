@@ -72,32 +72,12 @@ class CarBatch:
     def __init__(self, cars: Sequence[QuarterCar], *, per_model: int | None = None,
                  threads: int | None = None) -> None:
         cars = list(cars)
-        if not cars:
-            raise ValueError("CarBatch: give at least one car")
-        for i, car in enumerate(cars):
-            if not isinstance(car, QuarterCar):
-                raise ValueError(f"CarBatch: cars[{i}] is a {type(car).__name__}, not an qcar.envs.QuarterCar")
-        first = cars[0]
-        h, integrator = first.timestep, first.vehicle.simulation.integrator
-        kind = _kind(first.damper)
-        for i, car in enumerate(cars):
-            if car.timestep != h:
-                raise ValueError(f"CarBatch: cars[{i}] has timestep {car.timestep!r} s, cars[0] {h!r} s (one step for all)")
-            if car.vehicle.simulation.integrator != integrator:
-                raise ValueError(f"CarBatch: cars[{i}] integrates with {car.vehicle.simulation.integrator}, "
-                                 f"cars[0] with {integrator}")
-            if _kind(car.damper) != kind:
-                raise ValueError(f"CarBatch: cars[{i}] has a {car.damper.fidelity} damper, cars[0] a "
-                                 f"{first.damper.fidelity} one (one fidelity per batch)")
+        h, kind, threads = check_batch(cars, QuarterCar, "CarBatch", lambda car: car.damper, per_model, threads)
         self.cars = cars
         self.size = len(cars)
         self.timestep = h
         self.kind = kind
-        self.threads = max(1, int(threads or os.cpu_count() or 1))
-        if threads is None and self.size < _SERIAL_BELOW:
-            self.threads = 1  # a small batch runs faster in one thread
-        if per_model is not None and not (isinstance(per_model, int) and per_model >= 1):
-            raise ValueError(f"CarBatch: per_model = {per_model!r} must be an integer >= 1")
+        self.threads = threads
         # one shard of consecutive cars per thread, each with its own models: the threads never
         # wait for each other within a hold (MuJoCo and the kernels release the GIL)
         count = min(self.threads, self.size)
@@ -199,12 +179,39 @@ def copies(car: QuarterCar, n: int) -> list[QuarterCar]:
     return out
 
 
-def _kind(damper) -> int:
-    kind = kernel_kind(damper)
+def check_batch(cars: list, kind_of_car: type, who: str, damper_of, per_model, threads,
+                serial_below: int = _SERIAL_BELOW) -> tuple[float, int, int]:
+    """The checks every batch of cars makes (one kind of car, one physics step, integrator and
+    damper fidelity, a compiled damper step, a valid ``per_model``); returns the physics step,
+    the damper's kernel kind and the thread count (one for a batch under ``serial_below``
+    cars unless ``threads`` is given: a small batch runs faster in one thread)."""
+    if not cars:
+        raise ValueError(f"{who}: give at least one car")
+    for i, car in enumerate(cars):
+        if not isinstance(car, kind_of_car):
+            raise ValueError(f"{who}: cars[{i}] is a {type(car).__name__}, not a qcar.envs.{kind_of_car.__name__}")
+    first = cars[0]
+    h, integrator = first.timestep, first.vehicle.simulation.integrator
+    kind = kernel_kind(damper_of(first))
     if kind == kern.KIND_EXTERNAL:
-        raise ValueError(f"CarBatch: damper {type(damper).__name__} has no compiled step (dynamic, quasi-static, "
-                         "linear): drive it alone (QuarterCar.run)")
-    return kind
+        raise ValueError(f"{who}: damper {type(damper_of(first)).__name__} has no compiled step (dynamic, "
+                         "quasi-static, linear): drive it alone")
+    for i, car in enumerate(cars):
+        if car.timestep != h:
+            raise ValueError(f"{who}: cars[{i}] has timestep {car.timestep!r} s, cars[0] {h!r} s (one step for all)")
+        if car.vehicle.simulation.integrator != integrator:
+            raise ValueError(f"{who}: cars[{i}] integrates with {car.vehicle.simulation.integrator}, "
+                             f"cars[0] with {integrator}")
+        if kernel_kind(damper_of(car)) != kind:
+            raise ValueError(f"{who}: cars[{i}] has a {damper_of(car).fidelity} damper, cars[0] a "
+                             f"{damper_of(first).fidelity} one (one fidelity per batch)")
+    if per_model is not None and not (isinstance(per_model, int) and not isinstance(per_model, bool)
+                                      and per_model >= 1):
+        raise ValueError(f"{who}: per_model = {per_model!r} must be an integer >= 1")
+    count = max(1, int(threads or os.cpu_count() or 1))
+    if threads is None and len(cars) < serial_below:
+        count = 1
+    return h, kind, count
 
 
 def _models(cars: list[QuarterCar], per: int) -> list[mujoco.MjModel]:

@@ -15,7 +15,6 @@ and every force element are those of the car alone (``tests/test_full_car_batch.
 from __future__ import annotations
 
 import copy
-import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -25,10 +24,10 @@ import numpy as np
 from qcar.parameter_files import finite_positive
 
 from . import _batch_kernels as kern
-from .batch import physics_only
+from .batch import check_batch, physics_only
 from .full_car import CORNERS, build_full_car_spec
 from .full_car_simulator import FullCar, FullCarResult, wheel_road_inputs
-from .simulator import _step_count, kernel_kind, pack_dampers
+from .simulator import _step_count, pack_dampers
 from .two_track import TwoTrackRoad
 from .vehicle import GRAVITY, INTEGRATORS
 
@@ -63,33 +62,9 @@ class FullCarBatch:
 
     def __init__(self, cars: Sequence[FullCar], *, per_model: int | None = None, threads: int | None = None) -> None:
         cars = list(cars)
-        if not cars:
-            raise ValueError("FullCarBatch: give at least one car")
-        for i, car in enumerate(cars):
-            if not isinstance(car, FullCar):
-                raise ValueError(f"FullCarBatch: cars[{i}] is a {type(car).__name__}, not a qcar.envs.FullCar")
-        first = cars[0]
-        self.kind = kernel_kind(first.dampers[0])
-        if self.kind == kern.KIND_EXTERNAL:
-            raise ValueError(f"FullCarBatch: damper {type(first.dampers[0]).__name__} has no compiled step "
-                             "(dynamic, quasi-static, linear): drive it alone (FullCar.run)")
-        h, integrator = first.timestep, first.vehicle.simulation.integrator
-        for i, car in enumerate(cars):
-            if car.timestep != h:
-                raise ValueError(f"FullCarBatch: cars[{i}] has timestep {car.timestep!r} s, cars[0] {h!r} s")
-            if car.vehicle.simulation.integrator != integrator:
-                raise ValueError(f"FullCarBatch: cars[{i}] integrates with {car.vehicle.simulation.integrator}, "
-                                 f"cars[0] with {integrator}")
-            if kernel_kind(car.dampers[0]) != self.kind:
-                raise ValueError(f"FullCarBatch: cars[{i}] has a {car.dampers[0].fidelity} damper, cars[0] a "
-                                 f"{first.dampers[0].fidelity} one (one fidelity per batch)")
-        if per_model is not None and not (isinstance(per_model, int) and not isinstance(per_model, bool)
-                                          and per_model >= 1):
-            raise ValueError(f"FullCarBatch: per_model = {per_model!r} must be an integer >= 1")
+        h, self.kind, self.threads = check_batch(cars, FullCar, "FullCarBatch", lambda car: car.dampers[0], per_model,
+                                                 threads, _SERIAL_BELOW)
         self.cars, self.size, self.timestep = cars, len(cars), h
-        self.threads = max(1, int(threads or os.cpu_count() or 1))
-        if threads is None and self.size < _SERIAL_BELOW:
-            self.threads = 1
         count = min(self.threads, self.size)
         bounds = np.linspace(0, self.size, count + 1).round().astype(int)
         self.shards = [_Shard(cars[a:z], int(a), per_model) for a, z in zip(bounds[:-1], bounds[1:])]
