@@ -44,8 +44,8 @@ class FullCarResult:
     time : ndarray
         [s].
     road_height, road_velocity : ndarray (4, n)
-        Road under each tyre [m], [m/s] (each track relative to its height at the front
-        wheels' start).
+        Road under each tyre [m], [m/s] (each relative to its height where that wheel
+        started).
     heave, pitch, roll : ndarray
         Body at its CG from static equilibrium [m], [rad] (nose down, left side up positive).
     heave_velocity, pitch_rate, roll_rate, heave_acceleration, pitch_acceleration, roll_acceleration : ndarray
@@ -360,16 +360,18 @@ def wheel_road_inputs(road: TwoTrackRoad, speed: float, x0: float, vehicle: Full
     rate and the height MuJoCo's step sees.
 
     The front wheels are at ``x0 + speed t`` on their tracks, the rear wheels a wheelbase
-    behind on the same tracks. Each track's height at ``x0`` is subtracted (one level per
-    track, so the rear wheels meet exactly the road the front wheels met).
+    behind on the same tracks. Each wheel's road is taken relative to its height where the
+    wheel starts, so the car starts in equilibrium on it; the rear wheels then meet the road
+    the front wheels met plus a constant (the tracks' rise over the wheelbase at the start),
+    which for the linear car is a static pitch and changes nothing else.
     """
     rk4 = vehicle.simulation.integrator == "RK4"
     wheelbase = vehicle.geometry.wheelbase
     columns = []
     for corner in CORNERS:
         track = road.left if corner[1] == "l" else road.right
-        level = float(track.height_at(x0))
-        columns.append(road_input(track, x0 if corner[0] == "f" else x0 - wheelbase, speed, level, t, h, rk4))
+        x_wheel = x0 if corner[0] == "f" else x0 - wheelbase
+        columns.append(road_input(track, x_wheel, speed, float(track.height_at(x_wheel)), t, h, rk4))
     return tuple(np.stack([c[k] for c in columns], axis=1) for k in range(3))
 
 

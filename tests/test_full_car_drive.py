@@ -300,3 +300,22 @@ def test_ride_summary_at_the_seat_and_per_corner(vehicle):
     # one corner as a quarter-car record
     fl = r.corner("fl")
     assert np.array_equal(fl.stroke, r.stroke[0]) and fl.static_tyre_force == r.static_tyre_force[0]
+
+
+def test_every_wheel_starts_on_its_own_road_and_the_rear_meets_the_front_road(vehicle):
+    # each wheel's road relative to its own start height: no step under any tyre at t = 0
+    # (a class D road rises some 2-7 cm over a wheelbase), and the rear wheels meet the front
+    # wheels' road a wheelbase later, plus a constant
+    road = iso8608_two_track("D", 200.0, vehicle.geometry.front_track, seed=4)
+    speed, h = 13.5, vehicle.simulation.timestep  # 2.7 m in 200 steps of 1 ms
+    r = FullCar(vehicle, LinearDamper(1500.0)).run(road, speed, 2.0)
+    assert np.all(r.road_height[:, 0] == 0.0)
+    delay = int(round(vehicle.geometry.wheelbase / speed / h))
+    for front, rear in ((0, 2), (1, 3)):
+        offset = r.road_height[rear, delay:] - r.road_height[front, :-delay]
+        assert np.ptp(offset) < 1e-12
+    # every tyre starts at its static load: the first sample is the static spring load plus
+    # the tyre damping of the road's first rise (a road level taken elsewhere would add
+    # k_t x 2-7 cm, 1.2-4 times the load)
+    spring = r.tyre_force[:, 0] - vehicle.tyre.damping * r.road_velocity[:, 0]
+    np.testing.assert_allclose(spring, r.static_tyre_force, rtol=1e-9)
