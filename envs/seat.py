@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from qcar.parameter_files import finite_positive
 
@@ -244,49 +245,60 @@ def seat_state_space(seat: SeatParameters | None = None) -> tuple[np.ndarray, ..
 def seat_response(base_acc: np.ndarray, dt: float, seat: SeatParameters | None = None) -> np.ndarray:
     """Seat-surface acceleration [m/s^2] of a sampled seat-base acceleration, from rest.
 
-    The state space of :func:`seat_state_space` discretised for an input that is linear
-    between the samples (first-order hold, as :func:`scipy.signal.lsim` integrates it: exact
-    to the matrix exponential's round-off), run as second-order sections
-    (:func:`scipy.signal.sosfilt`, compiled: a 10 s record at 1 kHz in well under 1 ms).
+    The state space of :func:`seat_state_space` stepped exactly for an input that is linear
+    between the samples (a first-order hold, as :func:`scipy.signal.lsim` integrates it), in
+    a compiled loop: exact to the matrix exponential's round-off at any sample interval.
     """
-    from scipy.signal import sosfilt
-
     x = np.asarray(base_acc, dtype=float)
     if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)):
         raise ValueError("base_acc: need a finite 1-D signal of at least 2 samples")
     finite_positive("dt", dt, "s")
-    forced, free = _seat_sections(seat or SeatParameters(), float(dt))
-    impulse = np.zeros(x.size)
-    impulse[0] = 1.0
-    # the filter's state starts at x - G2 u = -G2 u[0], not 0: its free response added
-    return sosfilt(forced, x) - x[0] * sosfilt(free, impulse)
+    phi, g1, g2, c = _seat_hold(seat or SeatParameters(), float(dt))
+    return _first_order_hold(phi, g1, g2, c, x)
 
 
 @functools.lru_cache(maxsize=32)
-def _seat_sections(seat: SeatParameters, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Second-order sections of the seat discretised for an input linear between samples.
+def _seat_hold(seat: SeatParameters, dt: float) -> tuple[np.ndarray, ...]:
+    """The seat's state step over ``dt`` for an input linear between samples.
 
-    With ``expm(dt [[A, B, 0], [0, 0, I/dt], [0, 0, 0]]) = [[Phi, G1, G2], ...]`` the state
-    over a step is ``x+ = Phi x + G1 u + G2 (u+ - u)``; in the state ``x - G2 u`` that is the
-    system ``(Phi, G1 + (Phi - I) G2, C, D + C G2)`` (Franklin, Powell and Workman, *Digital
-    Control of Dynamic Systems*, 3rd ed., 1998, sec. 6.3.2), which is what
-    :func:`scipy.signal.lsim` integrates. Returns the sections of that system and of
-    ``(Phi, G2, C Phi, C G2)``, whose impulse response ``C Phi^k G2`` is the output's free
-    response to the initial state ``G2`` (the filter state of a start from rest is ``-G2 u[0]``).
+    ``expm(dt [[A, B, 0], [0, 0, I/dt], [0, 0, 0]]) = [[Phi, G1, G2], ...]``: over a step the
+    state goes ``x+ = Phi x + G1 u + G2 (u+ - u)`` (Franklin, Powell and Workman, *Digital
+    Control of Dynamic Systems*, 3rd ed., 1998, sec. 6.3.2). Returns Phi, G1, G2 (as vectors:
+    one input) and the output row C (no direct feedthrough).
     """
     from scipy.linalg import expm
-    from scipy.signal import ss2zpk, zpk2sos
 
-    a, b, c, d = seat_state_space(seat)
-    n, m = a.shape[0], b.shape[1]
-    block = np.zeros((n + 2 * m, n + 2 * m))
-    block[:n, :n], block[:n, n:n + m] = a * dt, b * dt
-    block[n:n + m, n + m:] = np.eye(m)
+    a, b, c, _ = seat_state_space(seat)
+    n = a.shape[0]
+    block = np.zeros((n + 2, n + 2))
+    block[:n, :n], block[:n, n] = a * dt, b[:, 0] * dt
+    block[n, n + 1] = 1.0
     e = expm(block)
-    phi, g1, g2 = e[:n, :n], e[:n, n:n + m], e[:n, n + m:]
-    forced = zpk2sos(*ss2zpk(phi, g1 + (phi - np.eye(n)) @ g2, c, d + c @ g2))
-    free = zpk2sos(*ss2zpk(phi, g2, c @ phi, c @ g2))
-    return forced, free
+    return e[:n, :n].copy(), e[:n, n].copy(), e[:n, n + 1].copy(), c[0].copy()
+
+
+@njit(cache=True)
+def _first_order_hold(phi, g1, g2, c, u):
+    """Output ``y_k = C x_k`` of ``x+ = Phi x + G1 u_k + G2 (u_k+1 - u_k)`` from ``x_0 = 0``."""
+    n = phi.shape[0]
+    x = np.zeros(n)
+    nxt = np.zeros(n)
+    y = np.empty(u.size)
+    for k in range(u.size):
+        out = 0.0
+        for i in range(n):
+            out += c[i] * x[i]
+        y[k] = out
+        if k + 1 < u.size:
+            du = u[k + 1] - u[k]
+            for i in range(n):
+                acc = g1[i] * u[k] + g2[i] * du
+                for j in range(n):
+                    acc += phi[i, j] * x[j]
+                nxt[i] = acc
+            for i in range(n):
+                x[i] = nxt[i]
+    return y
 
 
 def seat_effective_amplitude_transmissibility(floor_acc: np.ndarray, seat_acc: np.ndarray, dt: float,

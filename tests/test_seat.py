@@ -173,16 +173,17 @@ def test_lsim_sine_at_steady_state_is_the_closed_form(frequency):
     assert seat == pytest.approx(abs(h), rel=2e-3)
 
 
-def test_seat_response_is_lsim_of_the_state_space_from_rest():
-    # the discretised filter against scipy's own integration of the same state space for an
-    # input linear between samples (both exact to round-off; the filter's sections carry
-    # ~1e-10 of it), a rough input with an offset so the start from rest matters
+@pytest.mark.parametrize("dt", [1e-3, 1e-5])
+def test_seat_response_is_lsim_of_the_state_space_from_rest(dt):
+    # the compiled first-order-hold step against scipy's own integration of the same state
+    # space (both exact for an input linear between samples, to round-off: measured 1e-14 to
+    # 8e-14), a rough input with an offset so the start from rest matters, at the longest and
+    # the shortest physics step a vehicle may have
     from scipy.signal import lsim
 
     from qcar.envs.seat import seat_state_space
 
-    x = np.random.default_rng(3).normal(size=5000) + 2.0
-    dt = 1e-3
+    x = np.random.default_rng(3).normal(size=int(round(1.0 / dt))) + 2.0
     _, expected, _ = lsim(seat_state_space(), x, dt * np.arange(x.size))
     got = seat_response(x, dt)
-    assert np.abs(got - expected).max() < 1e-8 * np.abs(expected).max()
+    assert np.abs(got - expected).max() < 1e-11 * np.abs(expected).max()
