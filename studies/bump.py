@@ -332,14 +332,17 @@ def run_bump(
         raise ValueError(f"height = {height!r} m: as high as the tyre's radius ({radius:g} m) or higher, which no "
                          "wheel rolls over (or into)")
     ahead = car.vehicle.geometry.wheelbase if full else 0.0  # the front axle's start
+    # the event _LEAD ahead of the front wheels, whatever the wheelbase; it ends when the
+    # rear wheels (at the road's start) have crossed it
+    lead = _LEAD + ahead
     out = []
     for kind in events:
         event = default_event(kind, height, length)
-        road = study_event_road(car, _LEAD, event, _LEAD + event.length + 200.0, track)
+        road = study_event_road(car, lead, event, lead + event.length + 200.0, track)
         felt = felt_road(road, contact_length)
         for speed_kmh in speeds:
             speed = speed_kmh / 3.6
-            event_end = (_LEAD + event.length) / speed
+            event_end = (lead + event.length) / speed
             duration = event_end + _AFTER
             if ahead + speed * duration > road.length - 1.0:
                 raise ValueError(f"speed {speed_kmh!r} km/h: too fast for the {road.length:g} m test road")
@@ -376,7 +379,7 @@ def _label(c: BumpCase) -> str:
 def plot_bump(cases: list[BumpCase], axes=None):
     """Body acceleration and tyre force against distance from the event's start, per case;
     for a full car the seat surface's acceleration and the body's pitch (solid) and roll
-    (dashed) against the rear axle's distance (its tyre forces: :func:`plot_bump_corners`)."""
+    (dashed) against the front axle's distance (its tyre forces: :func:`plot_bump_corners`)."""
     import matplotlib.pyplot as plt
 
     if axes is None:
@@ -392,7 +395,7 @@ def plot_bump(cases: list[BumpCase], axes=None):
             axes[1].plot(x, 1e-3 * c.tyre_force, lw=0.9, label=_label(c))
     axes[0].set_ylabel("seat-surface acceleration [m/s$^2$]" if full else "body acceleration [m/s$^2$]")
     axes[1].set_ylabel("pitch (solid), roll (dashed) [deg]" if full else "tyre load [kN]")
-    axes[1].set_xlabel("rear axle's distance from the event's start [m]" if full else
+    axes[1].set_xlabel("front axle's distance from the event's start [m]" if full else
                        "distance from the event's start [m]")
     axes[0].legend(fontsize=7, ncol=2)
     for ax in axes:
@@ -401,7 +404,7 @@ def plot_bump(cases: list[BumpCase], axes=None):
 
 
 def plot_bump_corners(cases: list[BumpCase], axes=None):
-    """A full car's tyre load per corner (a panel each, 2 x 2) against the rear axle's
+    """A full car's tyre load per corner (a panel each, 2 x 2) against the front axle's
     distance from the event's start, per case."""
     import matplotlib.pyplot as plt
 
@@ -415,7 +418,7 @@ def plot_bump_corners(cases: list[BumpCase], axes=None):
     for ax, corner in zip(panels, CORNERS):
         ax.set_title(f"corner {corner}", fontsize=9)
         ax.set_ylabel("tyre load [kN]")
-        ax.set_xlabel("rear axle's distance from the event's start [m]")
+        ax.set_xlabel("front axle's distance from the event's start [m]")
         ax.grid(True, alpha=0.3)
     panels[0].legend(fontsize=6, ncol=2)
     return axes

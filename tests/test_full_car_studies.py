@@ -226,3 +226,17 @@ def test_bad_input_is_one_line(argv, words, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(qcar.studies.bump, "run_bump", lambda *a, **k: pytest.fail("the study started"))
     out = [] if argv[0] == "view" else ["--out", str(tmp_path / "o")]
     _refused([*argv, *out], capsys, *words)
+
+
+def test_bump_puts_the_event_ahead_of_the_front_axle_whatever_the_wheelbase():
+    # a long wheelbase (5.6 m) must not start the front axle on the event: the front wheels
+    # meet it 5 m after their start, as the quarter car's wheel does, the rear a wheelbase later
+    from qcar.envs import full_car_preset
+    from qcar.studies.bump import run_bump
+
+    long = full_car_preset().replace(**{"geometry.wheelbase": 5.6, "body.cg_to_front_axle": 2.8})
+    case = run_bump(vehicle=long, fidelity="linear", events=("speed_hump",), speeds=(36.0,), contact_length=0.0)[0]
+    speed = 10.0  # 36 km/h
+    for corner, reach in ((0, 5.0), (2, 5.0 + 5.6)):
+        rising = case.run.time[np.flatnonzero(case.run.road_height[corner] > 0.0)[0]]
+        assert rising == pytest.approx(reach / speed, abs=2e-3)  # one physics step of road sampling
