@@ -26,7 +26,7 @@ from qcar.parameter_files import finite_positive
 from . import _batch_kernels as kern
 from .batch import check_batch, physics_only
 from .full_car import CORNERS, build_full_car_spec
-from .full_car_simulator import FullCar, FullCarResult, wheel_road_inputs
+from .full_car_simulator import FullCar, FullCarResult, _real_array, wheel_road_inputs
 from .simulator import _step_count, pack_dampers
 from .two_track import TwoTrackRoad
 from .vehicle import GRAVITY, INTEGRATORS
@@ -111,10 +111,11 @@ class FullCarBatch:
         for i, road in enumerate(roads):
             if not isinstance(road, TwoTrackRoad):
                 raise ValueError(f"FullCarBatch.run: roads[{i}] must be a TwoTrackRoad, got {type(road).__name__}")
-        speeds = [finite_positive(f"speeds[{i}]", s, "m/s") for i, s in enumerate(_per_car("speeds", speeds, n))]
-        duration = finite_positive("duration", duration, "s")
+        speeds = [finite_positive(f"FullCarBatch.run: speeds[{i}]", s, "m/s")
+                  for i, s in enumerate(_per_car("speeds", speeds, n))]
+        duration = finite_positive("FullCarBatch.run: duration", duration, "s")
         steps = _step_count(duration, self.timestep)
-        u = np.asarray(commands, dtype=float)
+        u = _real_array("FullCarBatch.run: commands", commands)
         if u.ndim == 0 or u.shape == (n,):
             u = np.repeat(np.broadcast_to(u, (n,))[:, None], 4, axis=1)
         elif u.shape != (n, 4):
@@ -128,7 +129,7 @@ class FullCarBatch:
         plans = []
         for i, car in enumerate(self.cars):
             # the single car's checks of the road
-            plans.append((roads[i], speeds[i], car._start(roads[i], start_list[i], speeds[i], t)))
+            plans.append((roads[i], speeds[i], car._start(roads[i], start_list[i], speeds[i], duration, t)))
         jobs = [(shard, plans[shard.start:shard.start + shard.size], u[shard.start:shard.start + shard.size])
                 for shard in self.shards]
         if len(jobs) == 1:

@@ -14,6 +14,7 @@ A corner that fails (a tyre through the road, a damper beyond its travel) stops 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import mujoco
@@ -26,7 +27,7 @@ from .metrics import comfort_figures, comfort_reaction, corner_figures, weighted
 from .roads import road_input
 from .seat import SeatParameters, seat_accelerations, seat_effective_amplitude_transmissibility, seat_response, \
     seat_ride_summary
-from .simulator import (Corners, Drive, RunResult, _check_commands, _real, _run, check_damper_travel, kernel_kind)
+from .simulator import Corners, Drive, RunResult, _real, _run, check_damper_travel, kernel_kind
 from .two_track import TwoTrackRoad
 from .vehicle import GRAVITY
 
@@ -160,7 +161,7 @@ class FullCar:
 
     corner_names = CORNERS
     """The suspension corners: front left, front right, rear left, rear right."""
-    _road_type = TwoTrackRoad
+    _road_type, _road_module = TwoTrackRoad, "qcar.envs.two_track"
 
     def __init__(self, vehicle: FullCarParameters | None = None, damper: Damper | None = None, *,
                  front: Damper | None = None, rear: Damper | None = None, sensors: bool = False) -> None:
@@ -235,7 +236,7 @@ class FullCar:
     def reset(self, command=0.0) -> None:
         """Static equilibrium on a flat road at rest, every valve settled at its command
         (one for all corners or one per corner)."""
-        u = np.broadcast_to(np.asarray(command, dtype=float), (4,))
+        u = self._command(command)
         mujoco.mj_resetData(self.model, self.data)
         self.model.tendon_lengthspring[self._tyres, 0] = self._corners_spec.gap  # the flat road
         for c, damper in enumerate(self.dampers):
@@ -274,8 +275,6 @@ class FullCar:
     def drive(self, road: TwoTrackRoad, speed: float, duration: float, *, command=0.0, start: float | None = None,
               record_pressures: bool = True) -> Drive:
         """A :class:`qcar.envs.simulator.Drive` of this car, advanced a control period at a time."""
-        if not isinstance(road, TwoTrackRoad):
-            raise TypeError(f"road must be a TwoTrackRoad (see qcar.envs.two_track), got {type(road).__name__}")
         return Drive(self, road, speed, duration, command=command, start=start, record_pressures=record_pressures)
 
     # ---- what the compiled car step and Drive ask of a car ---------------------------
@@ -283,49 +282,53 @@ class FullCar:
     def _corners(self) -> Corners:
         return self._corners_spec
 
-    def _start(self, road, start: float | None, speed: float, t: np.ndarray) -> float:
+    def _start(self, road, start: float | None, speed: float, duration: float, t: np.ndarray) -> float:
         """The front axle's start on ``road`` [m], checked to leave the road under every wheel
-        over the steps starting at ``t``."""
-        if not isinstance(road, TwoTrackRoad):
-            raise TypeError(f"road must be a TwoTrackRoad (see qcar.envs.two_track), got {type(road).__name__}")
+        over the steps starting at ``t`` (``duration`` [s] long)."""
         h, wheelbase = self.timestep, self.vehicle.geometry.wheelbase
         first, last = float(road.distance[0]), float(road.distance[-1])
         x0 = first + wheelbase if start is None else _real("start", start)
         need = x0 + speed * (t[-1] + h)
         if not (first <= x0 - wheelbase and need <= last + 1e-9):
-            raise ValueError(f"road '{road.name}' covers {first:g} ... {last:g} m; {t.size * h:g} s at {speed:g} m/s "
+            raise ValueError(f"road '{road.name}' covers {first:g} ... {last:g} m; {duration:g} s at {speed:g} m/s "
                              f"with the front axle from {x0:g} m needs {x0 - wheelbase:g} (the rear axle, a "
                              f"wheelbase of {wheelbase:g} m behind) ... {need:g} m")
         return x0
 
-    def _drive_inputs(self, road, start: float | None, speed: float, t: np.ndarray) -> tuple:
-        x0 = self._start(road, start, speed, t)
+    def _drive_inputs(self, road, start: float | None, speed: float, duration: float, t: np.ndarray) -> tuple:
+        x0 = self._start(road, start, speed, duration, t)
         return (x0, *wheel_road_inputs(road, speed, x0, self.vehicle, t, self.timestep))
 
     def _command(self, command) -> np.ndarray:
-        u = np.asarray(command, dtype=float) if not isinstance(command, (int, float)) else None
-        if u is None or u.ndim == 0:
-            value = _real("command", command if u is None else float(u))
+        """The valve commands of one hold, checked: one for all corners or one per corner."""
+        if np.ndim(command) == 0:
+            value = _real("command", command)  # refuses None, strings, bools
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"command = {value!r} must be in [0, 1]")
             return np.full(4, value)
+        u = _real_array("command", command)
         if u.shape != (4,):
             raise ValueError(f"command has shape {u.shape}: give one value, or one per corner {CORNERS}")
         for corner, value in zip(CORNERS, u.tolist()):
             if not 0.0 <= value <= 1.0:  # False for NaN too
                 raise ValueError(f"command[{corner}] = {value!r} must be in [0, 1]")
-        return u.copy()
+        return u
 
     def _command_series(self, command, n: int) -> np.ndarray:
-        u = np.asarray(command, dtype=float)
-        if u.ndim == 0 or u.shape == (4,):
-            series = np.broadcast_to(self._command(command), (n, 4))
-        elif u.shape in ((n,), (n, 4)):
-            series = np.broadcast_to(u.reshape(n, -1), (n, 4))
-            _check_commands(series.reshape(-1))
-        else:
+        """A run's commands, (n, 4): one value, one per corner, one per step or one per step and corner."""
+        if np.ndim(command) == 0 or np.shape(command) == (4,):
+            return np.broadcast_to(self._command(command), (n, 4))
+        u = _real_array("command", command)
+        if u.shape not in ((n,), (n, 4)):
             raise ValueError(f"command has shape {u.shape}; this run has {n} physics steps and 4 corners: give "
                              f"one value, (4,), ({n},) or ({n}, 4)")
+        series = np.broadcast_to(u.reshape(n, -1), (n, 4))
+        bad = np.flatnonzero(~((series >= 0.0) & (series <= 1.0)).all(axis=1))  # NaN too
+        if bad.size:
+            step = int(bad[0])
+            corner = int(np.flatnonzero(~((series[step] >= 0.0) & (series[step] <= 1.0)))[0])
+            where = f"command[{step}]" if u.ndim == 1 else f"command[{step}][{CORNERS[corner]}]"
+            raise ValueError(f"{where} = {float(series[step, corner])!r} must be in [0, 1] (physics step {step})")
         return series
 
     def _result(self, drive: Drive, rec: np.ndarray, commands: np.ndarray, pr: np.ndarray | None) -> FullCarResult:
@@ -351,6 +354,15 @@ class FullCar:
                                              "reserve": pr[:, :, 2]},
             speed=float(speed), static_tyre_force=self.static_tyre_force, seat_position=self.seat_position,
             roll_axis_depth=self.vehicle.body.cg_height, road_name=road_name)
+
+
+def _real_array(name: str, values) -> np.ndarray:
+    """``values`` as a float array, every entry a real number (not a string, bool or None)."""
+    flat = np.asarray(values, dtype=object).reshape(-1)
+    for i, v in enumerate(flat.tolist()):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise ValueError(f"{name}: entry {i} = {v!r} must be a real number")
+    return np.asarray(values, dtype=float)
 
 
 def wheel_road_inputs(road: TwoTrackRoad, speed: float, x0: float, vehicle: FullCarParameters, t: np.ndarray,

@@ -193,16 +193,14 @@ class QuarterCar:
                        index(self._tyre), index(3 * self._mocap + 2), np.array([self._tyre_gap]),
                        np.array([tyre.rate]), np.array([tyre.damping]), np.array([tyre.radius]))
 
-    def _drive_inputs(self, road, start: float | None, speed: float, t: np.ndarray) -> tuple:
+    def _drive_inputs(self, road, start: float | None, speed: float, duration: float, t: np.ndarray) -> tuple:
         """(start, road height, rate, the height MuJoCo's step sees), one column per corner."""
-        if not isinstance(road, RoadProfile):
-            raise TypeError(f"road must be a RoadProfile (see qcar.envs.roads), got {type(road).__name__}")
         h = self.timestep
         x0 = float(road.distance[0]) if start is None else _real("start", start)
         need = x0 + speed * (t[-1] + h)
         if not (road.distance[0] <= x0 and need <= road.distance[-1] + 1e-9):
             raise ValueError(f"road '{road.name}' covers {road.distance[0]:g} ... {road.distance[-1]:g} m; "
-                             f"{t.size * h:g} s at {speed:g} m/s from {x0:g} m needs up to {need:g} m")
+                             f"{duration:g} s at {speed:g} m/s from {x0:g} m needs up to {need:g} m")
         rk4 = self.vehicle.simulation.integrator == "RK4"
         zr, vr, z_step = road_input(road, x0, speed, float(road.height_at(x0)), t, h, rk4)
         return x0, zr[:, None], vr[:, None], z_step[:, None]
@@ -248,11 +246,10 @@ class QuarterCar:
         """Static tyre load (m_s + m_u) g [N]."""
         return (self.vehicle.masses.sprung + self.vehicle.masses.unsprung) * GRAVITY
 
-    _road_type = RoadProfile
+    _road_type, _road_module = RoadProfile, "qcar.envs.roads"
 
     def reset(self, command: float = 0.0) -> None:
         """Static equilibrium on a flat road at rest, the semi-active valve settled at ``command``."""
-        command = float(np.asarray(command).reshape(-1)[0])
         mujoco.mj_resetData(self.model, self.data)
         self.model.tendon_lengthspring[self._tyre, 0] = self._tyre_gap  # the flat road
         self.damper.reset(0.0, 0.0, command)
@@ -332,14 +329,18 @@ class QuarterCar:
 
 def _run(car, road, speed: float, duration: float, command, start, record_pressures: bool):
     """One :class:`Drive` of ``car`` advanced in one go (``QuarterCar.run``, ``FullCar.run``)."""
-    if not isinstance(road, car._road_type):
-        raise TypeError(f"road must be a {car._road_type.__name__} (see qcar.envs.roads), got {type(road).__name__}")
+    _check_road_type(car, road)
     speed, duration = finite_positive("speed", speed), finite_positive("duration", duration)
     commands = car._command_series(command, _step_count(duration, car.timestep))
     first = commands[0] if commands.shape[1] > 1 else float(commands[0, 0])
     drive = Drive(car, road, speed, duration, command=first, start=start, record_pressures=record_pressures)
     drive._advance(commands)
     return drive.result()
+
+
+def _check_road_type(car, road) -> None:
+    if not isinstance(road, car._road_type):
+        raise TypeError(f"road must be a {car._road_type.__name__} (see {car._road_module}), got {type(road).__name__}")
 
 
 def _step_count(duration: float, h: float) -> int:
@@ -625,16 +626,17 @@ class Drive:
 
     def __init__(self, car, road, speed: float, duration: float, *, command=0.0, start: float | None = None,
                  record_pressures: bool = True) -> None:
+        _check_road_type(car, road)
         speed, duration = finite_positive("speed", speed), finite_positive("duration", duration)
         h = car.timestep
         n = _step_count(duration, h)
         t = h * np.arange(n)
-        x0, zr, vr, z_step = car._drive_inputs(road, start, speed, t)
+        x0, zr, vr, z_step = car._drive_inputs(road, start, speed, duration, t)
         command = car._command(command)
         self.car, self.road, self.speed, self.start = car, road, speed, x0
         self.n_steps = n
         self._time, self._zr, self._vr = t, zr, vr
-        car.reset(command)
+        car.reset(float(command[0]) if command.size == 1 else command)
         self._loop = _CarLoop(car, zr, z_step, vr, command, record_pressures)
         self.steps_done = 0
         self._failed: str | None = None

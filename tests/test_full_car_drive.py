@@ -272,6 +272,14 @@ def test_a_failure_names_the_corner_and_stops_the_car(vehicle):
     (lambda car, road: car.run(road, 10.0, 1.0, start=1.0), r"needs -1.7 \(the rear axle"),
     (lambda car, road: car.run(road, -1.0, 1.0), r"speed = -1.0"),
     (lambda car, road: car.drive(road, 10.0, 1.0).hold([0, 2, 0, 0], 10), r"command\[fr\] = 2.0"),
+    (lambda car, road: car.run(road, 10.0, 1.0, command=None), r"command = None must be a real number"),
+    (lambda car, road: car.run(road, 10.0, 1.0, command="0.5"), r"command = '0.5' must be a real number"),
+    (lambda car, road: car.run(road, 10.0, 1.0, command=np.r_[np.zeros(499), 2.0, np.zeros(500)]),
+     r"command\[499\] = 2.0 must be in \[0, 1\] \(physics step 499\)"),
+    (lambda car, road: car.run(road, 10.0, 1.0, command=np.tile([0, 0, 0, 1.5], (1000, 1))),
+     r"command\[0\]\[rr\] = 1.5"),
+    (lambda car, road: car.reset([0.1, 0.2, 0.3]), r"command has shape \(3,\)"),
+    (lambda car, road: car.run(road, 10.0, 10.0005), r"10.0005 s at 10 m/s"),
 ])
 def test_bad_input_is_refused_naming_the_field_and_value(vehicle, call, message):
     car = FullCar(vehicle, LinearDamper(1500.0))
