@@ -303,7 +303,7 @@ def _run_shard(shard: _Shard, plans: list, commands: np.ndarray, steps: int, rec
 def _failure(car: FullCar, index: int, corner: int, codes: np.ndarray, values: np.ndarray, step: int, plan,
              h: float) -> str:
     road, speed, x0 = plan
-    where = f"at t = {step * h:.4g} s, {x0 + speed * step * h:.4g} m along road '{road.name}'"
+    where = f"at t = {step * h:.4g} s, {car._where}{x0 + speed * step * h:.4g} m along road '{road.name}'"
     value = float(values[corner, kern.ERRX_VALUE])
     name = CORNERS[corner]
     if codes[corner] == kern.ERR_TYRE:

@@ -162,6 +162,7 @@ class FullCar:
     corner_names = CORNERS
     """The suspension corners: front left, front right, rear left, rear right."""
     _road_type, _road_module = TwoTrackRoad, "qcar.envs.two_track"
+    _where = "front axle at "  # a failure's place on the road (the rear axle is a wheelbase behind)
 
     def __init__(self, vehicle: FullCarParameters | None = None, damper: Damper | None = None, *,
                  front: Damper | None = None, rear: Damper | None = None, sensors: bool = False) -> None:

@@ -247,6 +247,7 @@ class QuarterCar:
         return (self.vehicle.masses.sprung + self.vehicle.masses.unsprung) * GRAVITY
 
     _road_type, _road_module = RoadProfile, "qcar.envs.roads"
+    _where = ""  # what a failure's place on the road is of
 
     def reset(self, command: float = 0.0) -> None:
         """Static equilibrium on a flat road at rest, the semi-active valve settled at ``command``."""
@@ -723,7 +724,7 @@ class Drive:
         if message is not None:
             i = self.steps_done
             h = self.car.timestep
-            self._failed = (f"{message} at t = {i * h:.4g} s, {self.start + self.speed * i * h:.4g} m along road "
+            self._failed = (f"{message} at t = {i * h:.4g} s, {self.car._where}{self.start + self.speed * i * h:.4g} m along road "
                             f"'{self.road.name}'{loop.bottoming_note()}")
             raise ValueError(self._failed) from None
 
