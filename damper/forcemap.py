@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .models import QuasiStaticDamper
+from .models import Damper, QuasiStaticDamper
 from .parameters import DamperParameters
 
 __all__ = ["ForceMap", "tabulate_force_map"]
@@ -66,6 +66,8 @@ def tabulate_force_map(
     params: DamperParameters | None = None,
     velocities: np.ndarray | None = None,
     commands: np.ndarray | None = None,
+    *,
+    damper: Damper | None = None,
 ) -> ForceMap:
     """Tabulate F(v, u) with the quasi-static model (steady flow, settled valve, x = 0).
 
@@ -77,6 +79,9 @@ def tabulate_force_map(
         Stroke velocities [m/s]; default 81 points over -1.5 ... 1.5 m/s.
     commands : array_like, optional
         Commands in [0, 1]; default 11 points.
+    damper : Damper, optional
+        Tabulate this damper's settled force at mid-stroke instead (a copy of it is stepped),
+        e.g. a :class:`qcar.damper.LinearDamper`; ``params`` is then not used.
 
     Returns
     -------
@@ -88,7 +93,7 @@ def tabulate_force_map(
         raise ValueError("tabulate_force_map: velocities must be a finite, increasing 1-D array of >= 2 values")
     if u.ndim != 1 or u.size < 2 or np.any(np.diff(u) <= 0) or u[0] < 0 or u[-1] > 1:
         raise ValueError("tabulate_force_map: commands must be increasing values in [0, 1], at least 2")
-    model = QuasiStaticDamper(params)
+    model = QuasiStaticDamper(params) if damper is None else damper.copy()
     forces = np.empty((v.size, u.size))
     for j, command in enumerate(u):
         for i, velocity in enumerate(v):

@@ -139,16 +139,19 @@ class FullCarParameters:
         """The :class:`Axle` of a corner (``"fl"`` ... ``"rr"``)."""
         return self.front if corner[0] == "f" else self.rear
 
-    def roll_stiffness(self, axle: str) -> float:
-        """An axle's roll stiffness at the body, springs and bar, tyres rigid [N m/rad].
+    def roll_stiffness(self, axle: str, *, with_tyres: bool = False, extra_spring_rate: float = 0.0) -> float:
+        """An axle's roll stiffness at the body [N m/rad]: springs and bar, tyres rigid, or
+        (``with_tyres``) in series with the tyres.
 
-        ``K_phi = (k_s / 2 + k_b) t^2`` (Gillespie 1992, ch. 8, roll
-        rate; Milliken & Milliken 1995, ch. 18): two springs at +-t/2 and the bar on the
-        stroke difference t phi.
+        ``K_phi = ((k_s + k_extra) / 2 + k_b) t^2`` (Gillespie 1992, ch. 8, roll rate;
+        Milliken & Milliken 1995, ch. 18): two springs at +-t/2 and the bar on the stroke
+        difference t phi; the tyres' roll stiffness is ``k_t t^2 / 2``. ``extra_spring_rate``
+        [N/m] stiffens each corner's spring (a damper's gas spring).
         """
         a = self.front if axle == "front" else self.rear
         t = self.geometry.front_track if axle == "front" else self.geometry.rear_track
-        return (a.spring_rate / 2 + a.anti_roll_bar_rate) * t * t
+        suspension = ((a.spring_rate + extra_spring_rate) / 2 + a.anti_roll_bar_rate) * t * t
+        return series_stiffness(suspension, self.tyre.rate * t * t / 2) if with_tyres else suspension
 
     def replace(self, **changes: Any) -> "FullCarParameters":
         """A validated copy with dotted fields changed, e.g. ``replace(**{"body.mass": 1300})``."""
@@ -172,9 +175,7 @@ def _checks(car: FullCarParameters) -> list[str]:
                             f"exceeds half the radius {car.tyre.radius!r} m")
     # roll stability: the springs, bars and tyres must hold the body up against gravity's
     # overturning moment m g h phi about the roll centre
-    kt = car.tyre.rate
-    total = sum(_series(car.roll_stiffness(x), kt * t * t / 2)
-                for x, t in (("front", car.geometry.front_track), ("rear", car.geometry.rear_track)))
+    total = car.roll_stiffness("front", with_tyres=True) + car.roll_stiffness("rear", with_tyres=True)
     overturning = car.body.mass * GRAVITY * car.body.cg_height
     if total <= overturning:
         problems.append(f"body.cg_height = {car.body.cg_height!r}: the body rolls over under its own weight (roll "
@@ -182,7 +183,8 @@ def _checks(car: FullCarParameters) -> list[str]:
     return problems
 
 
-def _series(k1: float, k2: float) -> float:
+def series_stiffness(k1: float, k2: float) -> float:
+    """Two springs in series: ``k1 k2 / (k1 + k2)``."""
     return k1 * k2 / (k1 + k2)
 
 

@@ -42,15 +42,18 @@ about 10 m)."""
 
 
 def make_car(vehicle: VehicleParameters | FullCarParameters | None, damper_params: DamperParameters | None,
-             fidelity: str, linear: tuple[float, float] = (1500.0, 600.0)) -> QuarterCar | FullCar:
+             fidelity: str, linear: tuple[float, float] = (1500.0, 600.0),
+             soft_ratio: float = 1.0) -> QuarterCar | FullCar:
     """The car of a study: the vehicle with a damper of the given fidelity (the linear one with
-    the rebound and compression coefficients ``linear`` [N s/m]).
+    the rebound and compression coefficients ``linear`` [N s/m] and, semi-active, the
+    ``soft_ratio`` of its softest command).
 
     A :class:`qcar.envs.full_car.FullCarParameters` gives the full car, a copy of the damper
     at each corner; anything else the quarter car (None: the ``passenger_car`` preset).
     """
     if fidelity == "linear":
-        damper = make_damper("linear", rebound_coefficient=linear[0], compression_coefficient=linear[1])
+        damper = make_damper("linear", rebound_coefficient=linear[0], compression_coefficient=linear[1],
+                             soft_ratio=soft_ratio)
     else:
         damper = make_damper(fidelity, damper_params)
     if isinstance(vehicle, FullCarParameters):

@@ -61,7 +61,7 @@ from typing import Callable, Sequence
 import mujoco
 import numpy as np
 
-from qcar.damper import Damper, DamperParameters, ForceMap, LinearDamper, make_damper, tabulate_force_map
+from qcar.damper import Damper, DamperParameters, LinearDamper, QuasiStaticDamper, tabulate_force_map
 from qcar.envs.controllers import Controller, Passive, Skyhook
 from qcar.envs.full_car import CORNERS, FullCarParameters, full_car_preset
 from qcar.envs.full_car_simulator import FullCar, FullCarResult
@@ -73,6 +73,7 @@ from qcar.envs.vehicle import GRAVITY
 from qcar.parameter_files import finite_positive
 
 from ._output import CsvAppender, StudyWriter, history_name, write_history
+from .bump import make_car
 
 __all__ = ["CONTROL_PERIOD", "DEFAULT_COMMANDS", "INPUTS", "MAX_LATERAL_G", "MAX_SWEEP_FREQUENCY",
            "MIN_SWEEP_FREQUENCY", "RollCase", "RollResult", "RollTheory", "RollWriter", "compare_with_passive",
@@ -120,10 +121,6 @@ _GAS_SPRING_STEP = 1e-3  # m: the damper's static force is sampled this far eith
 
 
 # ---- theory ----------------------------------------------------------------------------
-
-
-def _series(k1: float, k2: float) -> float:
-    return k1 * k2 / (k1 + k2)
 
 
 @dataclass(frozen=True)
@@ -204,11 +201,8 @@ class RollTheory:
 def roll_theory(vehicle: FullCarParameters, gas_spring_rate: float = 0.0) -> RollTheory:
     """The steady roll of ``vehicle`` (:class:`RollTheory`), each corner's spring stiffened by
     the damper's gas spring ``gas_spring_rate`` [N/m] (0: the textbook formula)."""
-    kt = vehicle.tyre.rate
-    stiffness = []
-    for axle, track in ((vehicle.front, vehicle.geometry.front_track), (vehicle.rear, vehicle.geometry.rear_track)):
-        suspension = ((axle.spring_rate + gas_spring_rate) / 2 + axle.anti_roll_bar_rate) * track**2
-        stiffness.append(_series(suspension, kt * track**2 / 2))
+    stiffness = [vehicle.roll_stiffness(axle, with_tyres=True, extra_spring_rate=gas_spring_rate)
+                 for axle in ("front", "rear")]
     return RollTheory(stiffness[0], stiffness[1], vehicle.body.mass, vehicle.body.cg_height,
                       vehicle.geometry.front_track, vehicle.geometry.rear_track, vehicle.front.unsprung_mass,
                       vehicle.rear.unsprung_mass, vehicle.tyre.radius, gas_spring_rate)
@@ -234,30 +228,18 @@ def gas_spring_rate(damper: Damper) -> float:
 
 def make_full_car(vehicle: FullCarParameters | None, damper_params: DamperParameters | None,
                   fidelity: str = "dynamic") -> FullCar:
-    """The full car with the same damper at each corner: ``damper_params`` at ``fidelity``
-    (``linear``: :data:`LINEAR` with :data:`LINEAR_SOFT_RATIO`)."""
-    if fidelity == "linear":
-        damper = make_damper("linear", rebound_coefficient=LINEAR[0], compression_coefficient=LINEAR[1],
-                             soft_ratio=LINEAR_SOFT_RATIO)
-    else:
-        damper = make_damper(fidelity, damper_params)
-    return FullCar(full_car_preset() if vehicle is None else vehicle, damper)
-
-
-def _linear_force_map(damper: LinearDamper) -> ForceMap:
-    """The steady map F(v, u) of the linear damper, in closed form."""
-    v = np.linspace(-1.5, 1.5, 81)
-    u = np.linspace(0.0, 1.0, 11)
-    c = np.where(v > 0.0, damper.rebound_coefficient, damper.compression_coefficient)
-    return ForceMap(velocities=v, commands=u,
-                    forces=(c * v)[:, None] * (1.0 - u[None, :] * (1.0 - damper.soft_ratio)))
+    """The full car (default: the preset) with the same damper at each corner:
+    ``damper_params`` at ``fidelity`` (``linear``: :data:`LINEAR` with :data:`LINEAR_SOFT_RATIO`)."""
+    return make_car(full_car_preset() if vehicle is None else vehicle, damper_params, fidelity, linear=LINEAR,
+                    soft_ratio=LINEAR_SOFT_RATIO)
 
 
 def roll_skyhook(car: FullCar) -> Skyhook:
     """Karnopp's on-off skyhook on roll for ``car``'s damper (:class:`qcar.envs.controllers.Skyhook`
     through the damper's steady force map; :func:`drive_lateral` feeds it ``y_i phi'``)."""
     damper = car.dampers[0]
-    force_map = _linear_force_map(damper) if isinstance(damper, LinearDamper) else tabulate_force_map(damper.params)
+    steady = damper if isinstance(damper, LinearDamper) else QuasiStaticDamper(damper.params)
+    force_map = tabulate_force_map(damper=steady)
     law = Skyhook(force_map)
     law.name = "roll skyhook"
     return law

@@ -289,3 +289,15 @@ def test_qcar_dyno_draws_the_fan(tmp_path, capsys):
     assert main(["dyno", "--damper", "nope", "--out", str(out)]) == 2
     assert "--damper nope: neither a file nor a shipped preset (cdc_passenger_car, passenger_car)" in \
         capsys.readouterr().err
+
+
+def test_a_force_map_of_any_damper_model_the_linear_law_exactly():
+    # the settled force of the linear damper is c(u) v with c(u) = c (1 - u (1 - r_soft)): the
+    # map's entries are that law to round-off
+    from qcar.damper import LinearDamper
+
+    damper = LinearDamper(1500.0, 600.0, soft_ratio=0.2)
+    fmap = tabulate_force_map(damper=damper, velocities=np.linspace(-1.0, 1.0, 9), commands=np.linspace(0, 1, 5))
+    v, u = fmap.velocities[:, None], fmap.commands[None, :]
+    expected = np.where(v > 0, 1500.0, 600.0) * v * (1.0 - u * 0.8)
+    np.testing.assert_allclose(fmap.forces, expected, rtol=1e-12, atol=1e-9)
