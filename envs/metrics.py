@@ -36,6 +36,7 @@ __all__ = [
     "damper_work",
     "dynamic_load_coefficient",
     "event_metrics",
+    "fundamental",
     "international_roughness_index",
     "lift_off",
     "ride_summary",
@@ -411,6 +412,17 @@ def event_metrics(acceleration: np.ndarray, dt: float, event_end: float = 0.0) -
     a = np.asarray(acceleration, dtype=float)
     return {"peak_acceleration_m_s2": float(np.abs(a).max()), "peak_to_peak_acceleration_m_s2": float(np.ptp(a)),
             "settling_time_s": settling_time(a, dt, after=event_end)}
+
+
+def fundamental(time: np.ndarray, signal: np.ndarray, frequency: float) -> complex:
+    """The component of ``signal`` at ``frequency`` [Hz] as the phasor ``A e^(i psi)`` of
+    ``A cos(2 pi f t + psi)``: least squares on a cosine, a sine and an offset (exact for a
+    sine over whole cycles, the steady state of a stepped-sine or sine-dwell test)."""
+    w = 2 * math.pi * frequency
+    t = np.asarray(time, dtype=float)
+    basis = np.column_stack([np.cos(w * t), np.sin(w * t), np.ones_like(t)])
+    (c, s, _), *_ = np.linalg.lstsq(basis, np.asarray(signal, dtype=float), rcond=None)
+    return complex(c, -s)
 
 
 def comfort_figures(weighted_acceleration: np.ndarray, dt: float) -> dict:

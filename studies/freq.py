@@ -27,6 +27,7 @@ from qcar.damper import DamperParameters
 from qcar.envs import RoadProfile, TwoTrackRoad
 from qcar.envs.full_car import CORNERS, DRIVER_SEAT, FullCarParameters
 from qcar.envs.linear import LinearQuarterCar
+from qcar.envs.metrics import fundamental
 from qcar.envs.vehicle import GRAVITY, VehicleParameters
 from qcar.parameter_files import finite_positive
 
@@ -219,7 +220,7 @@ def _point(car, run, keep: np.ndarray, amplitude: float, frequency: float, mode:
     a, f = amplitude, frequency
 
     def fit(signal):
-        return _fundamental(t, signal[keep], f) / a
+        return abs(fundamental(t, signal[keep], f)) / a
 
     if mode is None:
         return FreqPoint(amplitude=a, frequency=f, body_acceleration=fit(run.body_acceleration),
@@ -233,13 +234,6 @@ def _point(car, run, keep: np.ndarray, amplitude: float, frequency: float, mode:
         stroke=tuple(fit(run.stroke[i]) for i in range(len(CORNERS))),
         tyre_load=tuple(fit(run.tyre_force[i]) for i in range(len(CORNERS))),
         reference=closed_form_full_car(car.vehicle, damping, f, wavelength))
-
-
-def _fundamental(t: np.ndarray, y: np.ndarray, f: float) -> float:
-    w = 2 * math.pi * f
-    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
-    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
-    return math.hypot(coef[0], coef[1])
 
 
 def run_freq(

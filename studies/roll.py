@@ -65,7 +65,7 @@ from qcar.damper import Damper, DamperParameters, LinearDamper, QuasiStaticDampe
 from qcar.envs.controllers import Controller, Passive, Skyhook
 from qcar.envs.full_car import CORNERS, FullCarParameters, full_car_preset
 from qcar.envs.full_car_simulator import FullCar, FullCarResult
-from qcar.envs.metrics import settling_time
+from qcar.envs.metrics import fundamental, settling_time
 from qcar.envs.semi_active import default_damper_params
 from qcar.envs.simulator import RECORD
 from qcar.envs.two_track import event_two_track
@@ -368,15 +368,6 @@ def step_figures(run: FullCarResult, lateral_g: float, input_end: float, theory:
     }
 
 
-def _phasor(t: np.ndarray, y: np.ndarray, frequency: float) -> complex:
-    """The fundamental of ``y`` at ``frequency`` as ``A e^(i psi)`` for ``A cos(w t + psi)``
-    (least squares with an offset; exact for a sine over whole cycles)."""
-    w = 2 * math.pi * frequency
-    basis = np.column_stack([np.cos(w * t), np.sin(w * t), np.ones_like(t)])
-    (c, s, _), *_ = np.linalg.lstsq(basis, y, rcond=None)
-    return complex(c, -s)
-
-
 def sine_dwell(car: FullCar, controller: Controller, frequency: float, lateral_g: float,
                settle: float = DEFAULT_SWEEP_SETTLE, period: float = CONTROL_PERIOD) -> dict:
     """One sweep frequency: ``a_y = lateral_g g sin(2 pi f t)`` from rest, ``settle`` [s],
@@ -393,9 +384,9 @@ def sine_dwell(car: FullCar, controller: Controller, frequency: float, lateral_g
     run, held = drive_lateral(car, lambda t: amplitude * math.sin(w * t), duration, controller, period)
     window = slice(run.time.size - int(round(cycles / frequency / run.dt)), None)
     t = run.time[window]
-    a_y = _phasor(t, held[window], frequency) / GRAVITY  # [g]
-    roll = _phasor(t, run.roll[window], frequency) / a_y
-    front, rear = (_phasor(t, x[window], frequency) / a_y for x in _load_transfer(run))
+    a_y = fundamental(t, held[window], frequency) / GRAVITY  # [g]
+    roll = fundamental(t, run.roll[window], frequency) / a_y
+    front, rear = (fundamental(t, x[window], frequency) / a_y for x in _load_transfer(run))
     return {"frequency_Hz": frequency, "roll_gain_deg_g": math.degrees(abs(roll)),
             "roll_phase_deg": math.degrees(np.angle(roll)), "load_transfer_front_N_per_g": abs(front),
             "load_transfer_rear_N_per_g": abs(rear),
