@@ -95,16 +95,14 @@ autoreset); its cars return what the single envs return with the same seeds, bit
 
 from __future__ import annotations
 
-import numbers
+import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
-from numba import njit
+from gymnasium.vector import AutoresetMode
 
 from qcar.damper import make_damper
 from qcar.damper.parameters import DamperParameters, preset
@@ -114,9 +112,11 @@ from .full_car import CORNERS, FullCarParameters, full_car_preset
 from .full_car_simulator import FullCar, FullCarResult, full_car_ride_summary
 from .metrics import WeightingFilter
 from .roads import EVENTS, ISO8608_CLASSES, default_event
-from .semi_active import brief, check_seed, default_damper_params, real_array
-from .simulator import RECORD, Drive
+from .semi_active import (_WIDTH, _full_car_reward_terms, _SemiActiveEnv, brief, default_damper_params,
+                          make_semi_active_env, real_array)
+from .simulator import RECORD
 from .two_track import TRACKS, TwoTrackRoad, event_two_track, iso8608_two_track
+from .vector import _SemiActiveVectorEnv
 
 __all__ = ["FULL_CAR_SENSORS", "FullCarSemiActiveEnv", "FullCarSemiActiveVectorEnv", "make_full_car_env"]
 
@@ -141,52 +141,10 @@ and their range [SI units: m, m/s, m/s^2, rad, rad/s]."""
 DEFAULT_FULL_CAR_SENSORS = ("heave_acceleration", "pitch_rate", "roll_rate", "stroke", "stroke_velocity")
 """The sensors every observation holds; the others of :data:`FULL_CAR_SENSORS` are optional."""
 
-_I_ACC, _I_STROKE, _I_TYRE = RECORD.index("body_acceleration"), RECORD.index("stroke"), RECORD.index("tyre_force")
-_WIDTH = len(RECORD)
+_number = functools.partial(semi_active._number, who=_WHO)  # its messages name this env
 
 
-@njit(cache=True)
-def _full_car_reward_terms(log, start, n, seat, sos, state, geometry):
-    """Mean squared comfort, road-holding and travel terms of ``n`` physics samples.
-
-    ``log`` is a full-car drive's ``(4, steps, RECORD)`` log, read in place from sample
-    ``start``. The seat floor's vertical acceleration is ``seat @`` the four corners' body
-    accelerations (fixed coefficients: rigid-body kinematics to the seat mount), weighted by
-    the Wk biquads ``sos`` whose ``state`` advances in place (as
-    :class:`qcar.envs.metrics.WeightingFilter`). ``geometry``: the four static tyre loads [N],
-    then the compression start and span and the rebound start and span of the travel term
-    [m]. Road holding and travel are means over the samples and the four corners.
-    """
-    c_start, c_span, r_start, r_span = geometry[4], geometry[5], geometry[6], geometry[7]
-    comfort = holding = travel = 0.0
-    for k in range(start, start + n):
-        y = (seat[0] * log[0, k, _I_ACC] + seat[1] * log[1, k, _I_ACC] + seat[2] * log[2, k, _I_ACC]
-             + seat[3] * log[3, k, _I_ACC])
-        for s in range(sos.shape[0]):
-            out = sos[s, 0] * y + state[s, 0]
-            state[s, 0] = sos[s, 1] * y - sos[s, 4] * out + state[s, 1]
-            state[s, 1] = sos[s, 2] * y - sos[s, 5] * out
-            y = out
-        comfort += y * y
-        for c in range(4):
-            static = geometry[c]
-            load = (log[c, k, _I_TYRE] - static) / static
-            holding += load * load
-            x = log[c, k, _I_STROKE]
-            over = max(-x - c_start, 0.0) / c_span + max(x - r_start, 0.0) / r_span
-            travel += over * over
-    return comfort / n, holding / (4 * n), travel / (4 * n)
-
-
-def _number(name: str, value: Any, **kwargs: Any) -> float:
-    """:func:`qcar.envs.semi_active._number`, its messages naming this env."""
-    try:
-        return semi_active._number(name, value, **kwargs)
-    except ValueError as exc:
-        raise ValueError(str(exc).replace("QuarterCarSemiActive:", f"{_WHO}:", 1)) from None
-
-
-class FullCarSemiActiveEnv(gym.Env):
+class FullCarSemiActiveEnv(_SemiActiveEnv):
     """Semi-active control of the four dampers of a MuJoCo full car (7 DOF).
 
     See the module docstring for the action, observation, reward and episode definitions.
@@ -234,6 +192,8 @@ class FullCarSemiActiveEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    _WHO = _WHO  # the module's name of the env, in its messages
+    _ride_summary = staticmethod(full_car_ride_summary)
 
     def __init__(
         self,
@@ -259,20 +219,7 @@ class FullCarSemiActiveEnv(gym.Env):
         render_size: tuple[int, int] = (480, 320),
     ) -> None:
         # ---- rates and episode
-        self.control_rate = _number("control_rate", control_rate, positive=True)
-        self.physics_rate = _number("physics_rate", physics_rate, positive=True)
-        ratio = self.physics_rate / self.control_rate
-        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-            raise ValueError(f"{_WHO}: physics_rate = {physics_rate!r} Hz must be an integer multiple of "
-                             f"control_rate = {control_rate!r} Hz")
-        if self.physics_rate < 200.0:
-            raise ValueError(f"{_WHO}: physics_rate = {physics_rate!r} Hz must be >= 200 Hz (the comfort "
-                             "weighting reaches 100 Hz, and the wheels hop at ~12 Hz)")
-        self.steps_per_action = int(round(ratio))
-        self.episode_duration = _number("episode_duration", episode_duration, positive=True)
-        self.episode_steps = int(round(self.episode_duration * self.control_rate))
-        if self.episode_steps < 1:
-            raise ValueError(f"{_WHO}: episode_duration = {episode_duration!r} s is shorter than one control period")
+        self._set_rates(control_rate, physics_rate, episode_duration, wheels="the wheels hop")
         # ---- road and speed
         if not isinstance(road_classes, (str, tuple, list)):
             raise ValueError(f"{_WHO}: road_classes = {brief(road_classes)}: give a class or a sequence of classes "
@@ -282,14 +229,7 @@ class FullCarSemiActiveEnv(gym.Env):
             raise ValueError(f"{_WHO}: road_classes = {brief(road_classes)}: each must be one of "
                              f"{', '.join(ISO8608_CLASSES)}")
         self.road_classes = classes
-        if isinstance(speed_range, numbers.Real) and not isinstance(speed_range, bool):
-            speed_range = (speed_range, speed_range)
-        if not (isinstance(speed_range, (tuple, list)) and len(speed_range) == 2):
-            raise ValueError(f"{_WHO}: speed_range = {brief(speed_range)} must be a speed [m/s] or (low, high)")
-        low, high = (_number("speed_range", s, positive=True) for s in speed_range)
-        if low > high:
-            raise ValueError(f"{_WHO}: speed_range = {brief(speed_range)}: low > high")
-        self.speed_range = (low, high)
+        self._set_speed_range(speed_range, show=brief)
         if events is True:
             kinds: tuple[str, ...] = tuple(EVENTS)
         elif events is False or events is None:
@@ -344,13 +284,7 @@ class FullCarSemiActiveEnv(gym.Env):
             noise = _number("sensor_noise", sensor_noise, low=0.0) * self._high64
         self._noise = noise if np.any(noise > 0.0) else None
         # ---- reward
-        self.comfort_weight = _number("comfort_weight", comfort_weight, low=0.0)
-        self.road_holding_weight = _number("road_holding_weight", road_holding_weight, low=0.0)
-        self.travel_weight = _number("travel_weight", travel_weight, low=0.0)
-        self.travel_margin = _number("travel_margin", travel_margin, low=0.0)
-        if self.travel_margin >= 1.0:
-            raise ValueError(f"{_WHO}: travel_margin = {travel_margin!r} must be < 1")
-        self.leave_penalty = _number("leave_penalty", leave_penalty, low=0.0)
+        self._set_reward_weights(comfort_weight, road_holding_weight, travel_weight, travel_margin, leave_penalty)
         # ---- the car
         base = full_car_preset() if vehicle is None else vehicle
         if not isinstance(base, FullCarParameters):
@@ -399,35 +333,20 @@ class FullCarSemiActiveEnv(gym.Env):
                 row += 1
         self._zeros = np.zeros(4)
         # ---- rendering
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"{_WHO}: render_mode = {brief(render_mode)}: the env renders offscreen only (valid: "
-                             "None, 'rgb_array': render() returns the image to show or save)")
+        self._set_render_mode(render_mode)
         if not (isinstance(render_size, (tuple, list)) and len(render_size) == 2
                 and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v > 0 for v in render_size)):
             raise ValueError(f"{_WHO}: render_size = {brief(render_size)} must be (width, height) in pixels")
-        self.render_mode = render_mode
         self.render_size = tuple(int(v) for v in render_size)
-        self._renderer = None
-        self._drive: Drive | None = None
+        self._no_episode()
         self._max_steps: int | None = None  # a vector env's limit (gymnasium's TimeLimit otherwise)
-        self.road: TwoTrackRoad | None = None
-        self.speed = 0.0
-        self._step_count = 0
-        self._over = True
 
     # ---- episode ------------------------------------------------------------------
 
-    def _draw_road(self, rng: np.random.Generator | None = None) -> tuple[TwoTrackRoad, float]:
-        """An episode's road and speed from ``rng`` (default: the env's generator)."""
-        rng = self.np_random if rng is None else rng
-        low, high = self.speed_range
-        speed = low if low == high else float(rng.uniform(low, high))
-        if self.fixed_road is not None:
-            return self.fixed_road, speed
+    def _random_road(self, rng: np.random.Generator, speed: float, road_class: str) -> TwoTrackRoad:
         wheelbase = self.vehicle.geometry.wheelbase
         # the front axle starts a wheelbase in (the rear wheels on the road's start)
         length = wheelbase + speed * (self.episode_duration + 0.5) + 5.0
-        road_class = self.road_classes[int(rng.integers(len(self.road_classes)))]
         road = iso8608_two_track(road_class, length, self.vehicle.geometry.front_track, seed=int(rng.integers(2**31)))
         if self.event_kinds:
             kind = self.event_kinds[int(rng.integers(len(self.event_kinds)))]
@@ -437,25 +356,16 @@ class FullCarSemiActiveEnv(gym.Env):
             position = wheelbase + float(rng.uniform(0.2, 0.7)) * speed * self.episode_duration
             length = float(road.distance[-1] - road.distance[0])
             road = event_two_track([(position, default_event(kind), track)], length, base=road)
-        return road, speed
+        return road
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=check_seed(seed, f"{_WHO}.reset"))
-        self.road, self.speed = self._draw_road()
-        # the episode's control steps plus the one physics step before the first observation
-        physics_steps = self.episode_steps * self.steps_per_action + 1
+        duration = self._new_episode(seed)
         self._drive = None  # the last episode's log goes before the next one is allocated
         try:
-            self._drive = self.car.drive(self.road, self.speed, physics_steps * self._h, command=0.0,
-                                         record_pressures=False)
+            self._drive = self.car.drive(self.road, self.speed, duration, command=0.0, record_pressures=False)
         except ValueError as exc:  # a fixed road too short for the episode
             raise ValueError(f"{_WHO}: {exc}") from None
-        self._filter.reset()
-        self._step_count = 0
-        self._over = False
-        # one physics step so that every sensor has a sample (the car at rest on the road)
-        self._drive._hold(self._zeros, 1)
-        return self._observe(), {"road": self.road.name, "speed_m_s": self.speed}
+        return self._start(self._zeros)
 
     def _observe(self) -> np.ndarray:
         obs = self._sensor_matrix @ self._drive.last_corners.reshape(-1)
@@ -483,38 +393,14 @@ class FullCarSemiActiveEnv(gym.Env):
         return u
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        if self._over:
-            raise RuntimeError(f"{_WHO}: call reset() before step() (the episode is over)")
-        u = self._check_action(action)
-        k = self.steps_per_action
+        u, taken, left = self._hold_action(action)  # left: a corner left its model, the car stopped there
         drive = self._drive
-        terminated = False
-        try:
-            drive._hold(u, k)
-            taken = k
-        except ValueError as exc:  # a corner left its model: the car stops there
-            terminated = True
-            taken = drive.steps_done - (self._step_count * k + 1)
-            reason = str(exc)
         if taken > 0:
-            comfort, holding, travel = _full_car_reward_terms(drive._loop.log, drive.steps_done - taken, taken,
-                                                              self._seat, self._filter.sos, self._filter._state,
-                                                              self._reward_geometry)
+            terms = _full_car_reward_terms(drive.corner_samples, drive.steps_done - taken, taken, self._seat,
+                                           self._filter.sos, self._filter._state, self._reward_geometry)
         else:
-            comfort = holding = travel = 0.0
-        r_comfort = -self.comfort_weight * comfort
-        r_holding = -self.road_holding_weight * holding
-        r_travel = -self.travel_weight * travel - (self.leave_penalty if terminated else 0.0)
-        reward = r_comfort + r_holding + r_travel
-        self._step_count += 1
-        truncated = not terminated and self._step_count >= self._episode_limit()
-        info = {"reward_comfort": r_comfort, "reward_road_holding": r_holding, "reward_travel": r_travel,
-                "command": np.array(u, dtype=float), "time_s": drive.steps_done * self._h}
-        if terminated:
-            info["left_model"] = reason
-        if terminated or truncated:
-            self._over = True
-            info["ride_summary"] = self.episode_summary()
+            terms = (0.0, 0.0, 0.0)
+        reward, terminated, truncated, info = self._end_step(terms, left, np.array(u, dtype=float))
         obs = self._observe()
         if terminated:  # the failing sample may hold no number
             obs = np.nan_to_num(obs, nan=0.0)
@@ -526,43 +412,6 @@ class FullCarSemiActiveEnv(gym.Env):
         view: ``gymnasium.make`` leaves the env's own spec without a limit."""
         return min(self.episode_steps, self._max_steps) if self._max_steps else self.episode_steps
 
-    # ---- results and rendering -------------------------------------------------------
-
-    def history(self) -> FullCarResult:
-        """Time histories of the current (or last) episode at the physics rate (the first
-        sample is the car at rest, before the first action)."""
-        if self._drive is None:
-            raise RuntimeError(f"{_WHO}: no episode yet (call reset())")
-        return self._drive.result()
-
-    def episode_summary(self) -> dict:
-        """Ride metrics of the episode so far (:func:`qcar.envs.full_car_simulator.full_car_ride_summary`)."""
-        run = self.history()
-        if run.time.size < 2:
-            return {}
-        return full_car_ride_summary(run, self.vehicle)
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        if self._renderer is None:
-            import mujoco
-
-            width, height = self.render_size
-            try:
-                self._renderer = mujoco.Renderer(self.car.model, height, width)
-            except Exception as exc:  # no GL context on this machine
-                raise RuntimeError(f"{_WHO}: offscreen rendering needs OpenGL (set MUJOCO_GL=egl or osmesa before "
-                                   f"importing mujoco): {exc}") from None
-        self._renderer.update_scene(self.car.data, camera="side")
-        return self._renderer.render()
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        super().close()
-
 
 def make_full_car_env(**kwargs: Any) -> gym.Env:
     """gymnasium's entry point of ``qcar/FullCarSemiActive-v0``: the env of ``kwargs``.
@@ -571,12 +420,10 @@ def make_full_car_env(**kwargs: Any) -> gym.Env:
     itself refuses ``render_mode="human"`` (no pygame window); ``"rgb_array_list"`` is the
     ``"rgb_array"`` env in gymnasium's ``RenderCollection``.
     """
-    if kwargs.get("render_mode") == "rgb_array_list":
-        return gym.wrappers.RenderCollection(FullCarSemiActiveEnv(**{**kwargs, "render_mode": "rgb_array"}))
-    return FullCarSemiActiveEnv(**kwargs)
+    return make_semi_active_env(FullCarSemiActiveEnv, kwargs)
 
 
-class FullCarSemiActiveVectorEnv(VectorEnv):
+class FullCarSemiActiveVectorEnv(_SemiActiveVectorEnv):
     """``num_envs`` semi-active full cars, stepped one after the other in this process.
 
     Each car is a :class:`FullCarSemiActiveEnv` of ``env_kwargs`` (spaces, reward and episodes
@@ -606,52 +453,18 @@ class FullCarSemiActiveVectorEnv(VectorEnv):
     _WHO = "FullCarSemiActiveVectorEnv"
 
     def __init__(self, num_envs: int, *, max_episode_steps: int | None = None, **env_kwargs: Any) -> None:
-        who = self._WHO
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"{who}: num_envs = {brief(num_envs)} must be an integer >= 1")
-        if env_kwargs.get("render_mode") is not None:
-            raise ValueError(f"{who}: render_mode = {brief(env_kwargs['render_mode'])}: the vector env does not "
-                             "render (valid: None); render one car with FullCarSemiActiveEnv(render_mode='rgb_array')")
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(
-                max_episode_steps, (int, np.integer)) or max_episode_steps < 1):
-            raise ValueError(f"{who}: max_episode_steps = {brief(max_episode_steps)} must be an integer >= 1")
+        self._check_num_envs_and_render_mode(num_envs, env_kwargs, single="FullCarSemiActiveEnv", show=brief)
+        if max_episode_steps is not None:
+            self._check_count("max_episode_steps", max_episode_steps, show=brief)
         self.num_envs = int(num_envs)
         self.envs = [FullCarSemiActiveEnv(**env_kwargs)]  # the first checks every keyword
         self.envs += [FullCarSemiActiveEnv(**env_kwargs) for _ in range(self.num_envs - 1)]
         for env in self.envs:
             env._max_steps = None if max_episode_steps is None else int(max_episode_steps)
-        first = self.envs[0]
-        self.single_observation_space = first.observation_space
-        self.single_action_space = first.action_space
-        self.observation_space = batch_space(first.observation_space, self.num_envs)
-        self.action_space = batch_space(first.action_space, self.num_envs)
-        self.observation_names = first.observation_names
-        self.render_mode = None
-        self._obs = np.zeros((self.num_envs, first.observation_space.shape[0]), dtype=np.float32)
+        self._set_spaces(self.envs[0])
+        self._obs = np.zeros((self.num_envs, self.single_observation_space.shape[0]), dtype=np.float32)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._started = False
-
-    def _seeds(self, seed: Any) -> list[int | None]:
-        who = f"{self._WHO}.reset"
-        if seed is None:
-            return [None] * self.num_envs
-        if isinstance(seed, (list, tuple, np.ndarray)):
-            if len(seed) != self.num_envs:
-                raise ValueError(f"{who}: seed = {brief(seed)}: a sequence of seeds needs one per car, "
-                                 f"{self.num_envs} (got {len(seed)})")
-            seeds: list[int | None] = []
-            for i, s in enumerate(seed):
-                if s is not None and (isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer))
-                                      or s < 0):
-                    raise ValueError(f"{who}: seed = {brief(seed)}: car {i}'s seed {brief(s)} must be None or an "
-                                     "integer >= 0")
-                seeds.append(None if s is None else int(s))
-            return seeds
-        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"{who}: seed = {brief(seed)} must be None, an integer >= 0 (car i gets seed + i) or a "
-                             f"sequence of {self.num_envs} such seeds, one per car; not {type(seed).__name__}")
-        first = check_seed(seed, who)
-        return [first + i for i in range(self.num_envs)]
 
     def reset(self, *, seed: Any = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         seeds = self._seeds(seed)
@@ -702,10 +515,7 @@ class FullCarSemiActiveVectorEnv(VectorEnv):
             if terminated[i] or truncated[i]:
                 rare.append((i, {key: env_info[key] for key in ("left_model", "ride_summary") if key in env_info}))
         # the common entries as arrays with their masks; the rare ones through gymnasium's merge
-        info = {"reward_comfort": terms[0], "_reward_comfort": stepping.copy(),
-                "reward_road_holding": terms[1], "_reward_road_holding": stepping.copy(),
-                "reward_travel": terms[2], "_reward_travel": stepping.copy(),
-                "command": commands, "_command": stepping.copy(), "time_s": times, "_time_s": stepping.copy()}
+        info = self._step_info(stepping, terms[0], terms[1], terms[2], commands, times)
         for i, extra in rare:
             info = self._add_info(info, extra, i)
         self._autoreset = terminated | truncated

@@ -76,8 +76,8 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -92,6 +92,9 @@ from .metrics import WeightingFilter, ride_summary
 from .roads import EVENTS, ISO8608_CLASSES, RoadProfile, default_event, event_road, iso8608_road
 from .simulator import RECORD, Drive, QuarterCar, RunResult
 from .vehicle import VehicleParameters, vehicle_preset
+
+if TYPE_CHECKING:
+    from .full_car_simulator import FullCarResult
 
 __all__ = ["QuarterCarSemiActiveEnv", "SENSORS", "make_env"]
 
@@ -113,6 +116,20 @@ _WIDTH = len(RECORD)
 
 
 @njit(cache=True)
+def _wk_sample(y: float, sos: np.ndarray, state: np.ndarray) -> float:
+    """``y`` through the Wk filter's biquads ``sos`` (transposed direct form II, the same as
+    :class:`WeightingFilter`), its ``state`` advanced in place: the weighted sample. For the
+    reward kernels of both envs, all in this file (numba's cache of a function notices edits
+    to its own file only, not to the files of the functions it calls)."""
+    for s in range(sos.shape[0]):
+        out = sos[s, 0] * y + state[s, 0]
+        state[s, 0] = sos[s, 1] * y - sos[s, 4] * out + state[s, 1]
+        state[s, 1] = sos[s, 2] * y - sos[s, 5] * out
+        y = out
+    return y
+
+
+@njit(cache=True)
 def _reward_terms(samples, start: int, n: int, sos: np.ndarray, state: np.ndarray, geometry: np.ndarray) -> tuple:
     """Mean squared comfort, road-holding and travel terms of ``n`` physics samples.
 
@@ -126,12 +143,7 @@ def _reward_terms(samples, start: int, n: int, sos: np.ndarray, state: np.ndarra
     comfort = holding = travel = 0.0
     for k in range(n):
         row = start + k * _WIDTH
-        y = samples[row + _I_ACC]
-        for s in range(sos.shape[0]):
-            out = sos[s, 0] * y + state[s, 0]
-            state[s, 0] = sos[s, 1] * y - sos[s, 4] * out + state[s, 1]
-            state[s, 1] = sos[s, 2] * y - sos[s, 5] * out
-            y = out
+        y = _wk_sample(samples[row + _I_ACC], sos, state)
         comfort += y * y
         load = (samples[row + _I_TYRE] - static) / static
         holding += load * load
@@ -155,6 +167,36 @@ def _rewards(log, stop, taken, mask, sos, states, geometry, out):
             out[c, 0] = comfort
             out[c, 1] = holding
             out[c, 2] = travel
+
+
+@njit(cache=True)
+def _full_car_reward_terms(log, start, n, seat, sos, state, geometry):
+    """Mean squared comfort, road-holding and travel terms of ``n`` physics samples.
+
+    ``log`` is a full-car drive's ``(4, steps, RECORD)`` log, read in place from sample
+    ``start``. The seat floor's vertical acceleration is ``seat @`` the four corners' body
+    accelerations (fixed coefficients: rigid-body kinematics to the seat mount), weighted by
+    the Wk biquads ``sos`` whose ``state`` advances in place (as
+    :class:`qcar.envs.metrics.WeightingFilter`). ``geometry``: the four static tyre loads [N],
+    then the compression start and span and the rebound start and span of the travel term
+    [m]. Road holding and travel are means over the samples and the four corners. For
+    :class:`qcar.envs.full_car_env.FullCarSemiActiveEnv`; here, beside :func:`_wk_sample`, as
+    :func:`_rewards` is.
+    """
+    c_start, c_span, r_start, r_span = geometry[4], geometry[5], geometry[6], geometry[7]
+    comfort = holding = travel = 0.0
+    for k in range(start, start + n):
+        y = _wk_sample(seat[0] * log[0, k, _I_ACC] + seat[1] * log[1, k, _I_ACC] + seat[2] * log[2, k, _I_ACC]
+                       + seat[3] * log[3, k, _I_ACC], sos, state)
+        comfort += y * y
+        for c in range(4):
+            static = geometry[c]
+            load = (log[c, k, _I_TYRE] - static) / static
+            holding += load * load
+            x = log[c, k, _I_STROKE]
+            over = max(-x - c_start, 0.0) / c_span + max(x - r_start, 0.0) / r_span
+            travel += over * over
+    return comfort / n, holding / (4 * n), travel / (4 * n)
 
 
 SEMI_ACTIVE_PRESET = "cdc_passenger_car"
@@ -213,18 +255,227 @@ def check_seed(seed: Any, who: str) -> int | None:
     return int(seed)
 
 
-def _number(name: str, value: Any, *, low: float | None = None, positive: bool = False) -> float:
+def _number(name: str, value: Any, *, low: float | None = None, positive: bool = False,
+            who: str = "QuarterCarSemiActive") -> float:
+    """A keyword's number, checked (finite; ``> 0`` with ``positive``, ``>= low``), its
+    messages naming the env ``who``."""
     if positive:
-        value = finite_positive(f"QuarterCarSemiActive: {name}", value)
+        value = finite_positive(f"{who}: {name}", value)
     elif isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
-        raise ValueError(f"QuarterCarSemiActive: {name} = {value!r} must be a finite number")
+        raise ValueError(f"{who}: {name} = {value!r} must be a finite number")
     value = float(value)
     if low is not None and value < low:
-        raise ValueError(f"QuarterCarSemiActive: {name} = {value!r} must be >= {low:g}")
+        raise ValueError(f"{who}: {name} = {value!r} must be >= {low:g}")
     return value
 
 
-class QuarterCarSemiActiveEnv(gym.Env):
+def make_semi_active_env(cls: type[gym.Env], kwargs: dict) -> gym.Env:
+    """The env ``cls(**kwargs)`` of a gymnasium entry point; ``render_mode="rgb_array_list"``
+    is the ``"rgb_array"`` env in gymnasium's ``RenderCollection``, as ``gymnasium.make``
+    would build it."""
+    if kwargs.get("render_mode") == "rgb_array_list":
+        return gym.wrappers.RenderCollection(cls(**{**kwargs, "render_mode": "rgb_array"}))
+    return cls(**kwargs)
+
+
+class _SemiActiveEnv(gym.Env):
+    """What the quarter car's and the full car's semi-active envs share, in one place.
+
+    The checks of the rates, the speed range, the reward weights and the render mode; the
+    draw of an episode's speed and road class; the start of an episode; a control step's hold
+    of the action and its end (the reward of the step's mean squared terms, the truncation,
+    the info and the ride summary); the results, rendering and closing. Each env brings its
+    car and sensors, its road (:meth:`_random_road`), its action check (``_check_action``)
+    and reward kernel, its ``_observe`` and its ride summary (``_ride_summary``), and names
+    itself in its messages with ``_WHO``.
+    """
+
+    _WHO = "SemiActive"
+    _ride_summary: Callable[..., dict]  # the ride metrics of an episode's run and vehicle
+
+    # ---- keyword checks (the constructors call them in their own order) ----------------
+
+    def _set_rates(self, control_rate: Any, physics_rate: Any, episode_duration: Any, *, wheels: str) -> None:
+        """``control_rate``, ``physics_rate`` (an integer multiple of it, >= 200 Hz),
+        ``steps_per_action``, ``episode_duration`` and ``episode_steps``; ``wheels`` names the
+        wheel hop in the physics rate's message."""
+        who = self._WHO
+        self.control_rate = _number("control_rate", control_rate, positive=True, who=who)
+        self.physics_rate = _number("physics_rate", physics_rate, positive=True, who=who)
+        ratio = self.physics_rate / self.control_rate
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ValueError(f"{who}: physics_rate = {physics_rate!r} Hz must be an integer multiple of "
+                             f"control_rate = {control_rate!r} Hz")
+        if self.physics_rate < 200.0:
+            raise ValueError(f"{who}: physics_rate = {physics_rate!r} Hz must be >= 200 Hz (the comfort "
+                             f"weighting reaches 100 Hz, and {wheels} at ~12 Hz)")
+        self.steps_per_action = int(round(ratio))
+        self.episode_duration = _number("episode_duration", episode_duration, positive=True, who=who)
+        self.episode_steps = int(round(self.episode_duration * self.control_rate))
+        if self.episode_steps < 1:
+            raise ValueError(f"{who}: episode_duration = {episode_duration!r} s is shorter than one control period")
+
+    def _set_speed_range(self, speed_range: Any, *, show: Callable[[Any], str]) -> None:
+        """``speed_range`` as ``(low, high)`` [m/s] (a single speed: both); ``show`` writes the
+        value in the messages."""
+        who = self._WHO
+        if isinstance(speed_range, numbers.Real) and not isinstance(speed_range, bool):
+            speed_range = (speed_range, speed_range)
+        if not (isinstance(speed_range, (tuple, list)) and len(speed_range) == 2):
+            raise ValueError(f"{who}: speed_range = {show(speed_range)} must be a speed [m/s] or (low, high)")
+        low, high = (_number("speed_range", s, positive=True, who=who) for s in speed_range)
+        if low > high:
+            raise ValueError(f"{who}: speed_range = {show(speed_range)}: low > high")
+        self.speed_range = (low, high)
+
+    def _set_reward_weights(self, comfort_weight: Any, road_holding_weight: Any, travel_weight: Any,
+                            travel_margin: Any, leave_penalty: Any) -> None:
+        """The reward's weights (>= 0), its travel margin (in [0, 1)) and leave penalty (>= 0)."""
+        who = self._WHO
+        self.comfort_weight = _number("comfort_weight", comfort_weight, low=0.0, who=who)
+        self.road_holding_weight = _number("road_holding_weight", road_holding_weight, low=0.0, who=who)
+        self.travel_weight = _number("travel_weight", travel_weight, low=0.0, who=who)
+        self.travel_margin = _number("travel_margin", travel_margin, low=0.0, who=who)
+        if self.travel_margin >= 1.0:
+            raise ValueError(f"{who}: travel_margin = {travel_margin!r} must be < 1")
+        self.leave_penalty = _number("leave_penalty", leave_penalty, low=0.0, who=who)
+
+    def _set_render_mode(self, render_mode: Any) -> None:
+        """``render_mode``: None or ``"rgb_array"`` (offscreen); no renderer until the first image."""
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"{self._WHO}: render_mode = {brief(render_mode)}: the env renders offscreen only "
+                             "(valid: None, 'rgb_array': render() returns the image to show or save)")
+        self.render_mode = render_mode
+        self._renderer = None
+
+    def _no_episode(self) -> None:
+        """The state before the first reset: no drive, road or speed; step() asks for a reset."""
+        self._drive: Drive | None = None
+        self.road = None
+        self.speed = 0.0
+        self._step_count = 0
+        self._over = True
+
+    # ---- episode ------------------------------------------------------------------
+
+    def _draw_road(self, rng: np.random.Generator | None = None) -> tuple[Any, float]:
+        """An episode's road and speed from ``rng`` (default: the env's generator)."""
+        rng = self.np_random if rng is None else rng
+        low, high = self.speed_range
+        speed = low if low == high else float(rng.uniform(low, high))
+        if self.fixed_road is not None:
+            return self.fixed_road, speed
+        road_class = self.road_classes[int(rng.integers(len(self.road_classes)))]
+        return self._random_road(rng, speed, road_class), speed
+
+    def _random_road(self, rng: np.random.Generator, speed: float, road_class: str) -> Any:
+        """An episode's road of ISO 8608 class ``road_class`` at ``speed``, its seed and any
+        event drawn from ``rng`` (the env's own)."""
+        raise NotImplementedError
+
+    def _new_episode(self, seed: Any) -> float:
+        """Seed the env's generator (as :meth:`gymnasium.Env.reset`) and draw the episode's road
+        and speed; the duration [s] of its drive: the episode's control steps plus the one
+        physics step before the first observation."""
+        super().reset(seed=check_seed(seed, f"{self._WHO}.reset"))
+        self.road, self.speed = self._draw_road()
+        return (self.episode_steps * self.steps_per_action + 1) * self._h
+
+    def _start(self, rest_command: Any) -> tuple[np.ndarray, dict]:
+        """The start of the episode on its new drive: the comfort filter and the step count
+        reset, then one physics step at ``rest_command`` so that every sensor has a sample (the
+        car at rest on the road); reset's observation and info."""
+        self._filter.reset()
+        self._step_count = 0
+        self._over = False
+        self._drive._hold(rest_command, 1)
+        return self._observe(), {"road": self.road.name, "speed_m_s": self.speed}
+
+    def _hold_action(self, action: Any) -> tuple[Any, int, str | None]:
+        """A control step's action, checked, held over its control period: the valve commands,
+        the physics steps taken, and why the car left its model (None while it is in it; the
+        car stops where it leaves it)."""
+        if self._over:
+            raise RuntimeError(f"{self._WHO}: call reset() before step() (the episode is over)")
+        u = self._check_action(action)
+        k = self.steps_per_action
+        drive = self._drive
+        try:
+            drive._hold(u, k)
+            return u, k, None
+        except ValueError as exc:
+            return u, drive.steps_done - (self._step_count * k + 1), str(exc)
+
+    def _end_step(self, terms: tuple[float, float, float], left: str | None,
+                  command: Any) -> tuple[float, bool, bool, dict]:
+        """A control step's reward, ``terminated``, ``truncated`` and info, from the mean
+        squared comfort, road-holding and travel ``terms`` of its physics samples and why the
+        car left its model (``left``, None if it did not: the episode goes on or truncates);
+        at the episode's end the info holds its ride summary."""
+        comfort, holding, travel = terms
+        terminated = left is not None
+        r_comfort = -self.comfort_weight * comfort
+        r_holding = -self.road_holding_weight * holding
+        r_travel = -self.travel_weight * travel - (self.leave_penalty if terminated else 0.0)
+        reward = r_comfort + r_holding + r_travel
+        self._step_count += 1
+        truncated = not terminated and self._step_count >= self._episode_limit()
+        info = {"reward_comfort": r_comfort, "reward_road_holding": r_holding, "reward_travel": r_travel,
+                "command": command, "time_s": self._drive.steps_done * self._h}
+        if terminated:
+            info["left_model"] = left
+        if terminated or truncated:
+            self._over = True
+            info["ride_summary"] = self.episode_summary()
+        return reward, terminated, truncated, info
+
+    def _episode_limit(self) -> int:
+        """Steps the episode lasts: its own length. A shorter ``max_episode_steps`` of
+        ``gymnasium.make`` truncates it in the TimeLimit wrapper, which the env cannot see
+        (gymnasium gives the env a spec without it)."""
+        return self.episode_steps
+
+    # ---- results and rendering -------------------------------------------------------
+
+    def history(self) -> RunResult | FullCarResult:
+        """Time histories of the current (or last) episode at the physics rate (the first
+        sample is the car at rest, before the first action)."""
+        if self._drive is None:
+            raise RuntimeError(f"{self._WHO}: no episode yet (call reset())")
+        return self._drive.result()
+
+    def episode_summary(self) -> dict:
+        """Ride metrics of the episode so far (:func:`qcar.envs.metrics.ride_summary` of the
+        quarter car, :func:`qcar.envs.full_car_simulator.full_car_ride_summary` of the full
+        car); empty before the first action."""
+        run = self.history()
+        if run.time.size < 2:
+            return {}
+        return self._ride_summary(run, self.vehicle)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            import mujoco
+
+            width, height = self.render_size
+            try:
+                self._renderer = mujoco.Renderer(self.car.model, height, width)
+            except Exception as exc:  # no GL context on this machine
+                raise RuntimeError(f"{self._WHO}: offscreen rendering needs OpenGL (set MUJOCO_GL=egl or osmesa "
+                                   f"before importing mujoco): {exc}") from None
+        self._renderer.update_scene(self.car.data, camera="side")
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()
+
+
+class QuarterCarSemiActiveEnv(_SemiActiveEnv):
     """Semi-active damper control of a MuJoCo quarter car with the hydraulic damper model.
 
     See the module docstring for the action, observation, reward and episode definitions.
@@ -272,6 +523,8 @@ class QuarterCarSemiActiveEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    _WHO = "QuarterCarSemiActive"
+    _ride_summary = staticmethod(ride_summary)
 
     def __init__(
         self,
@@ -298,21 +551,7 @@ class QuarterCarSemiActiveEnv(gym.Env):
         render_size: tuple[int, int] = (480, 320),
     ) -> None:
         # ---- rates and episode
-        self.control_rate = _number("control_rate", control_rate, positive=True)
-        self.physics_rate = _number("physics_rate", physics_rate, positive=True)
-        ratio = self.physics_rate / self.control_rate
-        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-            raise ValueError(f"QuarterCarSemiActive: physics_rate = {physics_rate!r} Hz must be an integer multiple "
-                             f"of control_rate = {control_rate!r} Hz")
-        if self.physics_rate < 200.0:
-            raise ValueError(f"QuarterCarSemiActive: physics_rate = {physics_rate!r} Hz must be >= 200 Hz (the "
-                             "comfort weighting reaches 100 Hz, and the wheel hops at ~12 Hz)")
-        self.steps_per_action = int(round(ratio))
-        self.episode_duration = _number("episode_duration", episode_duration, positive=True)
-        self.episode_steps = int(round(self.episode_duration * self.control_rate))
-        if self.episode_steps < 1:
-            raise ValueError(f"QuarterCarSemiActive: episode_duration = {episode_duration!r} s is shorter than one "
-                             "control period")
+        self._set_rates(control_rate, physics_rate, episode_duration, wheels="the wheel hops")
         # ---- road and speed
         if road_classes is None or not isinstance(road_classes, (str, tuple, list)):
             raise ValueError(f"QuarterCarSemiActive: road_classes = {road_classes!r}: give a class or a sequence of "
@@ -322,15 +561,7 @@ class QuarterCarSemiActiveEnv(gym.Env):
             raise ValueError(f"QuarterCarSemiActive: road_classes = {road_classes!r}: each must be one of "
                              f"{', '.join(ISO8608_CLASSES)}")
         self.road_classes = classes
-        if isinstance(speed_range, numbers.Real) and not isinstance(speed_range, bool):
-            speed_range = (speed_range, speed_range)
-        if not (isinstance(speed_range, (tuple, list)) and len(speed_range) == 2):
-            raise ValueError(f"QuarterCarSemiActive: speed_range = {speed_range!r} must be a speed [m/s] or "
-                             "(low, high)")
-        low, high = (_number("speed_range", s, positive=True) for s in speed_range)
-        if low > high:
-            raise ValueError(f"QuarterCarSemiActive: speed_range = {speed_range!r}: low > high")
-        self.speed_range = (low, high)
+        self._set_speed_range(speed_range, show=repr)
         if events is True:
             kinds: tuple[str, ...] = tuple(EVENTS)
         elif events is False or events is None:
@@ -385,13 +616,7 @@ class QuarterCarSemiActiveEnv(gym.Env):
             noise = _number("sensor_noise", sensor_noise, low=0.0) * self._high64
         self._noise = noise if np.any(noise > 0.0) else None
         # ---- reward
-        self.comfort_weight = _number("comfort_weight", comfort_weight, low=0.0)
-        self.road_holding_weight = _number("road_holding_weight", road_holding_weight, low=0.0)
-        self.travel_weight = _number("travel_weight", travel_weight, low=0.0)
-        self.travel_margin = _number("travel_margin", travel_margin, low=0.0)
-        if self.travel_margin >= 1.0:
-            raise ValueError(f"QuarterCarSemiActive: travel_margin = {travel_margin!r} must be < 1")
-        self.leave_penalty = _number("leave_penalty", leave_penalty, low=0.0)
+        self._set_reward_weights(comfort_weight, road_holding_weight, travel_weight, travel_margin, leave_penalty)
         # ---- the car
         base = vehicle_preset() if vehicle is None else vehicle
         if not isinstance(base, VehicleParameters):
@@ -413,58 +638,34 @@ class QuarterCarSemiActiveEnv(gym.Env):
         self._h = self.car.timestep
         self._filter = WeightingFilter(self.car.timestep, "Wk")
         # ---- rendering
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"QuarterCarSemiActive: render_mode = {brief(render_mode)}: the env renders offscreen "
-                             "only (valid: None, 'rgb_array': render() returns the image to show or save)")
-        self.render_mode = render_mode
+        self._set_render_mode(render_mode)
         self.render_size = tuple(int(v) for v in render_size)
-        self._renderer = None
-        self._drive: Drive | None = None
-        self.road: RoadProfile | None = None
-        self.speed = 0.0
+        self._no_episode()
         self._distance0 = 0.0
-        self._step_count = 0
-        self._over = True
 
     # ---- episode ------------------------------------------------------------------
 
-    def _draw_road(self, rng: np.random.Generator | None = None) -> tuple[RoadProfile, float]:
-        """An episode's road and speed from ``rng`` (default: the env's generator)."""
-        rng = self.np_random if rng is None else rng
-        low, high = self.speed_range
-        speed = low if low == high else float(rng.uniform(low, high))
-        if self.fixed_road is not None:
-            return self.fixed_road, speed
+    def _random_road(self, rng: np.random.Generator, speed: float, road_class: str) -> RoadProfile:
         length = speed * (self.episode_duration + 0.5) + max(self.preview, default=0.0) + 5.0
-        road_class = self.road_classes[int(rng.integers(len(self.road_classes)))]
         road = iso8608_road(road_class, length, seed=int(rng.integers(2**31)))
         if self.event_kinds:
             event = default_event(self.event_kinds[int(rng.integers(len(self.event_kinds)))])
             travelled = speed * self.episode_duration
             position = float(rng.uniform(0.2, 0.7)) * travelled
             road = event_road([(position, event)], float(road.distance[-1] - road.distance[0]), base=road)
-        return road, speed
+        return road
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=check_seed(seed, "QuarterCarSemiActive.reset"))
-        self.road, self.speed = self._draw_road()
+        duration = self._new_episode(seed)
         if self.preview:
             need = float(self.road.distance[0]) + self.speed * (self.episode_duration + self._h) + max(self.preview)
             if need > self.road.distance[-1] + 1e-9:
                 raise ValueError(f"QuarterCarSemiActive: road '{self.road.name}' ends at {self.road.distance[-1]:g} m; "
                                  f"the episode at {self.speed:g} m/s with preview {max(self.preview):g} m ahead needs "
                                  f"{need:g} m")
-        # the episode's control steps plus the one physics step before the first observation
-        physics_steps = self.episode_steps * self.steps_per_action + 1
-        self._drive = Drive(self.car, self.road, self.speed, physics_steps * self._h, command=0.0,
-                            record_pressures=False)
+        self._drive = Drive(self.car, self.road, self.speed, duration, command=0.0, record_pressures=False)
         self._distance0 = float(self.road.distance[0])
-        self._filter.reset()
-        self._step_count = 0
-        self._over = False
-        # one physics step so that every sensor has a sample (the car at rest on the road)
-        self._drive.hold(0.0, 1)
-        return self._observe(), {"road": self.road.name, "speed_m_s": self.speed}
+        return self._start(0.0)
 
     def _observe(self) -> np.ndarray:
         sample = self._drive.last
@@ -495,81 +696,16 @@ class QuarterCarSemiActiveEnv(gym.Env):
         return u
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        if self._over:
-            raise RuntimeError("QuarterCarSemiActive: call reset() before step() (the episode is over)")
-        u = self._check_action(action)
-        k = self.steps_per_action
+        u, taken, left = self._hold_action(action)  # left: the car bottomed out through a stop
         drive = self._drive
-        terminated = False
-        try:
-            drive._hold(u, k)
-            taken = k
-        except ValueError as exc:  # the car left its model (bottoming out through a stop)
-            terminated = True
-            taken = drive.steps_done - (self._step_count * k + 1)
-            reason = str(exc)
         if taken > 0:
-            comfort, holding, travel = _reward_terms(drive.samples, (drive.steps_done - taken) * _WIDTH, taken,
-                                                     self._filter.sos, self._filter._state, self._travel_geometry)
+            terms = _reward_terms(drive.samples, (drive.steps_done - taken) * _WIDTH, taken, self._filter.sos,
+                                  self._filter._state, self._travel_geometry)
         else:
-            comfort = holding = travel = 0.0
-        r_comfort = -self.comfort_weight * comfort
-        r_holding = -self.road_holding_weight * holding
-        r_travel = -self.travel_weight * travel - (self.leave_penalty if terminated else 0.0)
-        reward = r_comfort + r_holding + r_travel
-        self._step_count += 1
-        truncated = not terminated and self._step_count >= self._episode_limit()
-        info = {"reward_comfort": r_comfort, "reward_road_holding": r_holding, "reward_travel": r_travel,
-                "command": u, "time_s": drive.steps_done * self._h}
-        if terminated:
-            info["left_model"] = reason
-        if terminated or truncated:
-            self._over = True
-            info["ride_summary"] = self.episode_summary()
+            terms = (0.0, 0.0, 0.0)
+        reward, terminated, truncated, info = self._end_step(terms, left, u)
         obs = self._observe() if drive.steps_done else np.zeros(self._high.size, dtype=np.float32)
         return obs, reward, terminated, truncated, info
-
-    def _episode_limit(self) -> int:
-        """Steps the episode lasts: its own length. A shorter ``max_episode_steps`` of
-        ``gymnasium.make`` truncates it in the TimeLimit wrapper, which the env cannot see
-        (gymnasium gives the env a spec without it)."""
-        return self.episode_steps
-
-    # ---- results and rendering -------------------------------------------------------
-
-    def history(self) -> RunResult:
-        """Time histories of the current (or last) episode at the physics rate."""
-        if self._drive is None:
-            raise RuntimeError("QuarterCarSemiActive: no episode yet (call reset())")
-        return self._drive.result()
-
-    def episode_summary(self) -> dict:
-        """Ride metrics of the episode so far (:func:`qcar.envs.metrics.ride_summary`)."""
-        run = self.history()
-        if run.time.size < 2:
-            return {}
-        return ride_summary(run, self.vehicle)
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        if self._renderer is None:
-            import mujoco
-
-            width, height = self.render_size
-            try:
-                self._renderer = mujoco.Renderer(self.car.model, height, width)
-            except Exception as exc:  # no GL context on this machine
-                raise RuntimeError(f"QuarterCarSemiActive: offscreen rendering needs OpenGL (set MUJOCO_GL=egl or "
-                                   f"osmesa before importing mujoco): {exc}") from None
-        self._renderer.update_scene(self.car.data, camera="side")
-        return self._renderer.render()
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        super().close()
 
 
 def make_env(**kwargs: Any) -> gym.Env:
@@ -581,6 +717,4 @@ def make_env(**kwargs: Any) -> gym.Env:
     refuses it, naming the modes it has. ``"rgb_array_list"`` is the ``"rgb_array"`` env in
     gymnasium's ``RenderCollection``, as ``gymnasium.make`` would build it.
     """
-    if kwargs.get("render_mode") == "rgb_array_list":
-        return gym.wrappers.RenderCollection(QuarterCarSemiActiveEnv(**{**kwargs, "render_mode": "rgb_array"}))
-    return QuarterCarSemiActiveEnv(**kwargs)
+    return make_semi_active_env(QuarterCarSemiActiveEnv, kwargs)

@@ -663,8 +663,15 @@ class Drive:
     @property
     def samples(self) -> np.ndarray:
         """Every physics sample so far, flat: sample ``i`` is ``samples[10 i : 10 i + 10]`` in the
-        order of :data:`RECORD` (a view, valid up to ``10 * steps_done``)."""
+        order of :data:`RECORD` (a view, valid up to ``10 * steps_done``); a full car's corners
+        one after the other, so these are its first corner's (:attr:`corner_samples` has all)."""
         return self._loop.flat_log
+
+    @property
+    def corner_samples(self) -> np.ndarray:
+        """Every physics sample so far of every corner, (corners, steps, 10) in the order of
+        :data:`RECORD` (a view, valid up to ``steps_done``; read in place, no copy)."""
+        return self._loop.log
 
     @property
     def last_corners(self) -> np.ndarray:

@@ -15,8 +15,10 @@ a list gives one seed per car.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium.vector.utils import batch_space
 from gymnasium.utils import seeding
@@ -29,7 +31,77 @@ from .semi_active import QuarterCarSemiActiveEnv, _rewards, brief, check_seed, r
 __all__ = ["QuarterCarSemiActiveVectorEnv"]
 
 
-class QuarterCarSemiActiveVectorEnv(VectorEnv):
+class _SemiActiveVectorEnv(VectorEnv):
+    """What the quarter car's and the full car's vector envs share, in one place.
+
+    The checks of ``num_envs``, ``max_episode_steps`` and ``render_mode``, the batched spaces
+    of the single env, the per-car seeds of a reset, and the common info entries of a step
+    with their masks. Each vector env runs its cars and autoresets them its own way, and names
+    itself in its messages with ``_WHO``.
+    """
+
+    _WHO = "SemiActiveVectorEnv"
+
+    def _check_count(self, name: str, value: Any, *, show: Callable[[Any], str]) -> None:
+        """A count keyword (``num_envs``, ``max_episode_steps``): an integer >= 1; ``show``
+        writes a bad one in the message."""
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{self._WHO}: {name} = {show(value)} must be an integer >= 1")
+
+    def _check_num_envs_and_render_mode(self, num_envs: Any, env_kwargs: dict, *, single: str,
+                                        show: Callable[[Any], str]) -> None:
+        """``num_envs`` (an integer >= 1) and no ``render_mode`` among the cars' keywords (the
+        message points to the single env ``single``, which renders)."""
+        self._check_count("num_envs", num_envs, show=show)
+        if env_kwargs.get("render_mode") is not None:
+            raise ValueError(f"{self._WHO}: render_mode = {brief(env_kwargs['render_mode'])}: the vector env does "
+                             f"not render (valid: None); render one car with {single}(render_mode='rgb_array')")
+
+    def _set_spaces(self, single: gym.Env) -> None:
+        """The spaces and observation names of ``num_envs`` cars like ``single``; no rendering."""
+        self.single_observation_space = single.observation_space
+        self.single_action_space = single.action_space
+        self.observation_space = batch_space(single.observation_space, self.num_envs)
+        self.action_space = batch_space(single.action_space, self.num_envs)
+        self.observation_names = single.observation_names
+        self.render_mode = None
+
+    def _seeds(self, seed: Any) -> list[int | None]:
+        """Each car's reset seed: ``seed + i`` for car ``i``, one per car from a sequence (None
+        keeps that car's generator), or None for all."""
+        who = f"{self._WHO}.reset"
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            if len(seed) != self.num_envs:
+                raise ValueError(f"{who}: seed = {brief(seed)}: a sequence of seeds needs one per car, "
+                                 f"{self.num_envs} (got {len(seed)})")
+            seeds: list[int | None] = []
+            for i, s in enumerate(seed):
+                if s is not None and (isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer))
+                                      or s < 0):
+                    raise ValueError(f"{who}: seed = {brief(seed)}: car {i}'s seed {brief(s)} must be None or an "
+                                     "integer >= 0")
+                seeds.append(None if s is None else int(s))
+            return seeds
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+            raise ValueError(f"{who}: seed = {brief(seed)} must be None, an integer >= 0 (car i gets seed + i) or a "
+                             f"sequence of {self.num_envs} such seeds, one per car; not {type(seed).__name__}")
+        first = check_seed(seed, who)
+        return [first + i for i in range(self.num_envs)]
+
+    @staticmethod
+    def _step_info(stepping: np.ndarray, comfort: np.ndarray, holding: np.ndarray, travel: np.ndarray,
+                   command: np.ndarray, time: np.ndarray) -> dict:
+        """A step's common info entries as arrays, each with its mask ``stepping`` (the cars
+        that stepped; the values of the autoresetting ones are 0)."""
+        return {"reward_comfort": comfort, "_reward_comfort": stepping.copy(),
+                "reward_road_holding": holding, "_reward_road_holding": stepping.copy(),
+                "reward_travel": travel, "_reward_travel": stepping.copy(),
+                "command": command, "_command": stepping.copy(), "time_s": time, "_time_s": stepping.copy()}
+
+
+class QuarterCarSemiActiveVectorEnv(_SemiActiveVectorEnv):
     """``num_envs`` semi-active quarter cars in one batch (see the module docstring).
 
     Parameters
@@ -47,30 +119,19 @@ class QuarterCarSemiActiveVectorEnv(VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    _WHO = "QuarterCarSemiActiveVectorEnv"
 
     def __init__(self, num_envs: int, *, threads: int | None = None, max_episode_steps: int | None = None,
                  **env_kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"QuarterCarSemiActiveVectorEnv: num_envs = {num_envs!r} must be an integer >= 1")
-        if env_kwargs.get("render_mode") is not None:
-            raise ValueError(f"QuarterCarSemiActiveVectorEnv: render_mode = {brief(env_kwargs['render_mode'])}: the "
-                             "vector env does not render (valid: None); render one car with "
-                             "QuarterCarSemiActiveEnv(render_mode='rgb_array')")
+        self._check_num_envs_and_render_mode(num_envs, env_kwargs, single="QuarterCarSemiActiveEnv", show=repr)
         self.template = template = QuarterCarSemiActiveEnv(**env_kwargs)  # checks every keyword
         self.num_envs = int(num_envs)
-        self.single_observation_space = template.observation_space
-        self.single_action_space = template.action_space
-        self.observation_space = batch_space(template.observation_space, self.num_envs)
-        self.action_space = batch_space(template.action_space, self.num_envs)
-        self.observation_names = template.observation_names
-        self.render_mode = None
+        self._set_spaces(template)
         self.batch = CarBatch(copies(template.car, self.num_envs), threads=threads)
         self._k = template.steps_per_action
         # gymnasium.make_vec passes the registered limit: it acts as a TimeLimit would
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(
-                max_episode_steps, (int, np.integer)) or max_episode_steps < 1):
-            raise ValueError(f"QuarterCarSemiActiveVectorEnv: max_episode_steps = {max_episode_steps!r} must be an "
-                             "integer >= 1")
+        if max_episode_steps is not None:
+            self._check_count("max_episode_steps", max_episode_steps, show=repr)
         self._limit = min(template.episode_steps, max_episode_steps or template.episode_steps)
         self._h = template._h
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
@@ -84,27 +145,7 @@ class QuarterCarSemiActiveVectorEnv(VectorEnv):
     # ---- episodes -------------------------------------------------------------------
 
     def _seed(self, seed: Any) -> None:
-        who = "QuarterCarSemiActiveVectorEnv.reset"
-        if seed is None:
-            seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, (list, tuple, np.ndarray)):
-            if len(seed) != self.num_envs:
-                raise ValueError(f"{who}: seed = {brief(seed)}: a sequence of seeds needs one per car, "
-                                 f"{self.num_envs} (got {len(seed)})")
-            seeds = []
-            for i, s in enumerate(seed):
-                if s is not None and (isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer))
-                                      or s < 0):
-                    raise ValueError(f"{who}: seed = {brief(seed)}: car {i}'s seed {brief(s)} must be None or an "
-                                     "integer >= 0")
-                seeds.append(None if s is None else int(s))
-        else:
-            if not isinstance(seed, (int, np.integer)) or isinstance(seed, (bool, np.bool_)):
-                raise ValueError(f"{who}: seed = {brief(seed)} must be None, an integer >= 0 (car i gets seed + i) "
-                                 f"or a sequence of {self.num_envs} such seeds, one per car; not "
-                                 f"{type(seed).__name__}")
-            first = check_seed(seed, who)
-            seeds = [first + i for i in range(self.num_envs)]
+        seeds = self._seeds(seed)
         for i, s in enumerate(seeds):
             if s is not None or self._rngs[i] is None:  # as gymnasium.Env.reset: keep the generator without a seed
                 self._rngs[i], _ = seeding.np_random(s)
@@ -201,11 +242,9 @@ class QuarterCarSemiActiveVectorEnv(VectorEnv):
         self._count[stepping] += 1
         terminated = left
         truncated = stepping & ~left & (self._count >= self._limit)
-        info = {"reward_comfort": np.where(stepping, r_comfort, 0.0), "_reward_comfort": stepping.copy(),
-                "reward_road_holding": np.where(stepping, r_holding, 0.0), "_reward_road_holding": stepping.copy(),
-                "reward_travel": np.where(stepping, r_travel, 0.0), "_reward_travel": stepping.copy(),
-                "command": np.where(stepping, u, 0.0), "_command": stepping.copy(),
-                "time_s": np.where(stepping, drive.steps * self._h, 0.0), "_time_s": stepping.copy()}
+        info = self._step_info(stepping, np.where(stepping, r_comfort, 0.0), np.where(stepping, r_holding, 0.0),
+                               np.where(stepping, r_travel, 0.0), np.where(stepping, u, 0.0),
+                               np.where(stepping, drive.steps * self._h, 0.0))
         if resetting.any():
             info.update(self._reset_info(resetting))
         ended = terminated | truncated

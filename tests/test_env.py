@@ -1,13 +1,12 @@
 """The semi-active gym environment: API conformance, determinism, reward, physics, errors."""
 
-import functools
-import os
 import subprocess
 import sys
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from env_helpers import BAD_SEEDS, assert_renders_offscreen, gl_works, rollout
 from gymnasium.utils.env_checker import check_env
 
 import qcar.envs
@@ -16,22 +15,6 @@ from qcar.envs.metrics import weighted_rms
 from qcar.envs.semi_active import SENSORS, QuarterCarSemiActiveEnv
 
 SHORT = {"episode_duration": 2.0}
-
-
-def rollout(env, seed, steps, actions_seed=0):
-    """Observations, rewards and infos of ``steps`` random actions after reset(seed)."""
-    rng = np.random.default_rng(actions_seed)
-    obs, _ = env.reset(seed=seed)
-    out = [obs]
-    rewards, infos = [], []
-    for _ in range(steps):
-        obs, reward, terminated, truncated, info = env.step(rng.uniform(0, 1, 1).astype(np.float32))
-        out.append(obs)
-        rewards.append(reward)
-        infos.append(info)
-        if terminated or truncated:
-            break
-    return np.array(out), np.array(rewards), infos
 
 
 def test_registered_and_made_with_a_time_limit():
@@ -44,34 +27,19 @@ def test_registered_and_made_with_a_time_limit():
     env.close()
 
 
-@functools.lru_cache(maxsize=1)
-def _gl_works() -> bool:
-    code = ("import mujoco; from qcar.envs import QuarterCar; c = QuarterCar(); r = mujoco.Renderer(c.model, 64, 64); "
-            "r.update_scene(c.data); r.render()")
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, timeout=120).returncode == 0
-
-
 def test_gymnasium_env_checker_passes():
     # the render check builds an rgb_array env, which needs an offscreen GL context: it runs
     # wherever one exists (tests/test_env.py::test_rgb_array_rendering checks the image)
     env = gym.make("qcar/QuarterCarSemiActive-v1", **SHORT)
-    check_env(env.unwrapped, skip_render_check=not _gl_works())
+    check_env(env.unwrapped, skip_render_check=not gl_works("QuarterCar"))
     env.close()
 
 
 def test_rgb_array_rendering():
-    if not _gl_works():
-        pytest.skip("no offscreen OpenGL (EGL/OSMesa) on this machine")
-    code = ("import numpy as np, gymnasium as gym, qcar.envs\n"
-            "env = gym.make('qcar/QuarterCarSemiActive-v1', render_mode='rgb_array', render_size=(160, 120))\n"
-            "env.reset(seed=0); env.step(np.array([0.5], np.float32))\n"
-            "img = env.render(); assert img.shape == (120, 160, 3) and img.dtype == np.uint8, img.shape\n"
-            "assert img.std() > 1.0  # a scene, not a blank frame\n"
-            "env.close(); print('ok')\n")
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0 and "ok" in done.stdout, done.stderr[-2000:]
+    assert_renders_offscreen("QuarterCar", (
+        "import numpy as np, gymnasium as gym, qcar.envs\n"
+        "env = gym.make('qcar/QuarterCarSemiActive-v1', render_mode='rgb_array', render_size=(160, 120))\n"
+        "env.reset(seed=0); env.step(np.array([0.5], np.float32))\n"))
 
 
 def test_no_rendering_by_default():
@@ -201,12 +169,7 @@ def test_a_missing_action_says_so():
         env.step(np.array([None], dtype=object))
 
 
-@pytest.mark.parametrize(("seed", "match"), [
-    (1.5, "seed = 1.5 must be None or an integer >= 0, not float"),
-    (-1, "seed = -1 must be an integer >= 0"),
-    (True, "seed = True .* not bool"),
-    ("3", "seed = '3' .* not str"),
-])
+@pytest.mark.parametrize(("seed", "match"), BAD_SEEDS)
 def test_bad_seeds_name_the_seed(seed, match):
     env = QuarterCarSemiActiveEnv(damper="linear", episode_duration=0.1)
     with pytest.raises(ValueError, match=match):

@@ -2,14 +2,10 @@
 seat reward against the offline signal, the passive dampers' order, bad input, the vector env
 against single envs."""
 
-import functools
-import os
-import subprocess
-import sys
-
 import gymnasium as gym
 import numpy as np
 import pytest
+from env_helpers import BAD_SEEDS, assert_renders_offscreen, assert_same_steps, rollout, sync_and_native
 from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils.env_checker import check_env
 from scipy.signal import sosfilt
@@ -23,21 +19,6 @@ SHORT = {"episode_duration": 0.5}
 # the registration the package gives it (qcar/FullCarSemiActive-v0), without touching gymnasium's registry
 SPEC = EnvSpec(id="qcar-test/FullCarSemiActive-v0", entry_point="qcar.envs.full_car_env:make_full_car_env",
                vector_entry_point="qcar.envs.full_car_env:FullCarSemiActiveVectorEnv", max_episode_steps=1000)
-
-
-def rollout(env, seed, steps, actions_seed=0):
-    """Observations, rewards and infos of ``steps`` random actions after reset(seed)."""
-    rng = np.random.default_rng(actions_seed)
-    obs, _ = env.reset(seed=seed)
-    out, rewards, infos = [obs], [], []
-    for _ in range(steps):
-        obs, reward, terminated, truncated, info = env.step(rng.uniform(0, 1, 4).astype(np.float32))
-        out.append(obs)
-        rewards.append(reward)
-        infos.append(info)
-        if terminated or truncated:
-            break
-    return np.array(out), np.array(rewards), infos
 
 
 def bump(height=0.2, length=0.3, track="both", at=3.0):
@@ -81,27 +62,12 @@ def test_gymnasium_env_checker_passes():
     env.close()
 
 
-@functools.lru_cache(maxsize=1)
-def _gl_works() -> bool:
-    code = ("import mujoco; from qcar.envs import FullCar; c = FullCar(); r = mujoco.Renderer(c.model, 64, 64); "
-            "r.update_scene(c.data); r.render()")
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, timeout=120).returncode == 0
-
-
 def test_rgb_array_rendering():
-    if not _gl_works():
-        pytest.skip("no offscreen OpenGL (EGL/OSMesa) on this machine")
-    code = ("import numpy as np\n"
-            "from qcar.envs.full_car_env import make_full_car_env\n"
-            "env = make_full_car_env(render_mode='rgb_array', render_size=(160, 120), damper='linear')\n"
-            "env.reset(seed=0); env.step(np.full(4, 0.5, np.float32))\n"
-            "img = env.render(); assert img.shape == (120, 160, 3) and img.dtype == np.uint8, img.shape\n"
-            "assert img.std() > 1.0  # a scene, not a blank frame\n"
-            "env.close(); print('ok')\n")
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0 and "ok" in done.stdout, done.stderr[-2000:]
+    assert_renders_offscreen("FullCar", (
+        "import numpy as np\n"
+        "from qcar.envs.full_car_env import make_full_car_env\n"
+        "env = make_full_car_env(render_mode='rgb_array', render_size=(160, 120), damper='linear')\n"
+        "env.reset(seed=0); env.step(np.full(4, 0.5, np.float32))\n"))
 
 
 def test_observations_stay_in_their_space_on_rough_roads_with_events_and_noise():
@@ -228,12 +194,7 @@ def test_action_messages_name_the_corner_and_the_missing_value():
     env.step([0, 1, 0, 1])  # integers and lists are real numbers
 
 
-@pytest.mark.parametrize(("seed", "match"), [
-    (1.5, "seed = 1.5 must be None or an integer >= 0, not float"),
-    (-1, "seed = -1 must be an integer >= 0"),
-    (True, "seed = True .* not bool"),
-    ("3", "seed = '3' .* not str"),
-])
+@pytest.mark.parametrize(("seed", "match"), BAD_SEEDS)
 def test_bad_seeds_name_the_seed(seed, match):
     env = FullCarSemiActiveEnv(damper="linear", **SHORT)
     with pytest.raises(ValueError, match=match):
@@ -333,17 +294,8 @@ def test_time_limits_and_wrappers():
 
 def _sync_and_native(n, steps, seed, **kwargs):
     """The same seeds and actions through SyncVectorEnv over single envs and the vector env."""
-    actions = np.random.default_rng(1).uniform(0.0, 1.0, (steps, n, 4)).astype(np.float32)
-    out = []
-    for venv in (gym.vector.SyncVectorEnv([lambda: FullCarSemiActiveEnv(**kwargs)] * n),
-                 FullCarSemiActiveVectorEnv(n, **kwargs)):
-        obs, info = venv.reset(seed=seed)
-        trace = [(obs, None, None, None, info)]
-        for a in actions:
-            trace.append(venv.step(a))
-        venv.close()
-        out.append(trace)
-    return out
+    return sync_and_native(lambda: FullCarSemiActiveEnv(**kwargs), lambda n: FullCarSemiActiveVectorEnv(n, **kwargs),
+                           n, steps, seed, width=4)
 
 
 def test_vector_cars_equal_single_envs_over_autoresets():
@@ -351,17 +303,14 @@ def test_vector_cars_equal_single_envs_over_autoresets():
     kw = {"episode_duration": 0.2, "events": True, "sensor_noise": 0.01, "observe": ("pitch_angle",),
           "damper": "quasi-static"}
     sync, native = _sync_and_native(3, 45, seed=11, **kw)
-    for k, (a, b) in enumerate(zip(sync, native)):
-        assert np.array_equal(a[0], b[0]), k  # observations
-        if k:
-            for i in (1, 2, 3):  # rewards, terminated, truncated
-                assert np.array_equal(a[i], b[i]), (k, i)
-            for key in ("reward_comfort", "reward_road_holding", "reward_travel", "command", "time_s"):
-                # the native env fills the autoresetting cars' entries with 0 (masked out)
-                mask = b[4][f"_{key}"]
-                assert np.array_equal(a[4].get(f"_{key}", np.zeros(3, bool)), mask), (k, key)
-                if mask.any():
-                    assert np.array_equal(a[4][key][mask], b[4][key][mask]), (k, key)
+    assert_same_steps(sync, native)
+    for k, (a, b) in enumerate(zip(sync[1:], native[1:]), 1):
+        for key in ("reward_comfort", "reward_road_holding", "reward_travel", "command", "time_s"):
+            # the native env fills the autoresetting cars' entries with 0 (masked out)
+            mask = b[4][f"_{key}"]
+            assert np.array_equal(a[4].get(f"_{key}", np.zeros(3, bool)), mask), (k, key)
+            if mask.any():
+                assert np.array_equal(a[4][key][mask], b[4][key][mask]), (k, key)
     ended = np.array([step[2] | step[3] for step in native[1:]])
     assert np.all(ended.sum(axis=0) == 2)
     k = next(k for k, step in enumerate(native) if k and step[3][0])

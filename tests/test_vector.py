@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from env_helpers import assert_same_steps, sync_and_native
 
 import qcar.envs  # noqa: F401  (registers the env)
 from qcar.envs import RoadEvent, event_road
@@ -14,29 +15,17 @@ KW = {"episode_duration": 0.3, "events": True, "sensor_noise": 0.01, "preview": 
 
 def _both(n, steps, seed, **kwargs):
     """The same seeds and actions through SyncVectorEnv (single envs) and the native vector env."""
-    actions = np.random.default_rng(1).uniform(0.0, 1.0, (steps, n, 1)).astype(np.float32)
-    out = []
-    for venv in (gym.vector.SyncVectorEnv([lambda: gym.make("qcar/QuarterCarSemiActive-v1", **kwargs)] * n),
-                 QuarterCarSemiActiveVectorEnv(n, **kwargs)):
-        obs, info = venv.reset(seed=seed)
-        trace = [(obs, None, None, None, info)]
-        for a in actions:
-            trace.append(venv.step(a))
-        venv.close()
-        out.append(trace)
-    return out
+    return sync_and_native(lambda: gym.make("qcar/QuarterCarSemiActive-v1", **kwargs),
+                           lambda n: QuarterCarSemiActiveVectorEnv(n, **kwargs), n, steps, seed, width=1)
 
 
 def test_rollouts_equal_sync_vector_env_over_autoresets():
     """30-step episodes, 80 steps: every car ends and autoresets twice (next-step mode)."""
     sync, native = _both(3, 80, seed=11, **KW)
-    for k, (a, b) in enumerate(zip(sync, native)):
-        assert np.array_equal(a[0], b[0]), k  # observations
-        if k:
-            for i in (1, 2, 3):  # rewards, terminated, truncated
-                assert np.array_equal(a[i], b[i]), (k, i)
-            for key in ("reward_comfort", "reward_road_holding", "reward_travel"):
-                assert np.array_equal(a[4].get(key, np.zeros(3)), b[4].get(key, np.zeros(3))), (k, key)
+    assert_same_steps(sync, native)
+    for k, (a, b) in enumerate(zip(sync[1:], native[1:]), 1):
+        for key in ("reward_comfort", "reward_road_holding", "reward_travel"):
+            assert np.array_equal(a[4].get(key, np.zeros(3)), b[4].get(key, np.zeros(3))), (k, key)
     ended = np.array([step[2] | step[3] for step in native[1:]])
     assert np.all(ended.sum(axis=0) >= 2)  # every car ended (and was autoreset) at least twice
     k = next(k for k, step in enumerate(native) if k and (step[2][0] or step[3][0]))
