@@ -216,15 +216,22 @@ def write_history(run, path: Path) -> Path:
     """
     import numpy as np
 
-    columns = [np.asarray(getattr(run, field), dtype=float) for _, field in HISTORY_COLUMNS]
-    header = [name for name, _ in HISTORY_COLUMNS]
+    columns = {name: getattr(run, field) for name, field in HISTORY_COLUMNS}
     for chamber in ("rebound", "compression", "reserve"):
         if chamber in run.pressures:
-            columns.append(np.asarray(run.pressures[chamber], dtype=float))
-            header.append(f"p_{chamber}_Pa")
+            columns[f"p_{chamber}_Pa"] = run.pressures[chamber]
+    return write_columns(path, columns)
+
+
+def write_columns(path: Path, columns: dict) -> Path:
+    """Equal-length signals as a tidy CSV, one column each (``{header: values}``, SI units in
+    the headers), written through a temporary file so a reader never sees half of it."""
+    import numpy as np
+
     path = Path(path)
     tmp = path.with_suffix(".csv.tmp")
-    np.savetxt(tmp, np.column_stack(columns), delimiter=",", header=",".join(header), comments="", fmt="%.9g")
+    data = np.column_stack([np.asarray(v, dtype=float) for v in columns.values()])
+    np.savetxt(tmp, data, delimiter=",", header=",".join(columns), comments="", fmt="%.9g")
     os.replace(tmp, path)
     return path
 

@@ -8,7 +8,6 @@ beside :func:`make_car`.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -27,7 +26,7 @@ from qcar.envs.two_track import TRACKS, TwoTrackRoad, envelope_two_track, event_
 from qcar.envs.vehicle import VehicleParameters
 from qcar.parameter_files import finite_positive
 
-from ._output import CsvAppender, StudyWriter, history_name, write_history
+from ._output import CsvAppender, StudyWriter, history_name, write_columns, write_history
 
 __all__ = ["BumpCase", "CORNER_FILE", "CornerWriter", "car_figures", "comfort_signal", "corner_writer", "driven_iri",
            "felt_road", "is_full_car", "make_car", "plot_bump", "plot_bump_corners", "random_road", "road_margin",
@@ -167,11 +166,7 @@ def _write_body_history(run: FullCarResult, path: Path) -> Path:
                "pitch_acceleration_rad_s2": run.pitch_acceleration, "roll_acceleration_rad_s2": run.roll_acceleration,
                "seat_floor_x_acceleration_m_s2": floor["x"], "seat_floor_y_acceleration_m_s2": floor["y"],
                "seat_floor_z_acceleration_m_s2": floor["z"], "seat_surface_acceleration_m_s2": comfort_signal(run)}
-    tmp = path.with_suffix(".csv.tmp")
-    np.savetxt(tmp, np.column_stack(list(columns.values())), delimiter=",", header=",".join(columns), comments="",
-               fmt="%.9g")
-    os.replace(tmp, path)
-    return path
+    return write_columns(path, columns)
 
 
 class CornerWriter:

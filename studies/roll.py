@@ -53,7 +53,6 @@ control using semi-active force generators", J. Eng. Industry 96 (1974) (skyhook
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -72,7 +71,7 @@ from qcar.envs.two_track import event_two_track
 from qcar.envs.vehicle import GRAVITY
 from qcar.parameter_files import finite_positive
 
-from ._output import CsvAppender, StudyWriter, history_name, write_history
+from ._output import CsvAppender, StudyWriter, history_name, write_columns, write_history
 from .bump import make_car
 
 __all__ = ["CONTROL_PERIOD", "DEFAULT_COMMANDS", "INPUTS", "MAX_LATERAL_G", "MAX_SWEEP_FREQUENCY",
@@ -708,12 +707,7 @@ def write_roll_histories(case: RollCase, folder: Path) -> list[Path]:
                "pitch_rad": run.pitch, "roll_rad": run.roll, "roll_rate_rad_s": run.roll_rate,
                "roll_acceleration_rad_s2": run.roll_acceleration, "load_transfer_front_N": front,
                "load_transfer_rear_N": rear}
-    path = folder / history_name(case.name, "body")
-    tmp = path.with_suffix(".csv.tmp")
-    np.savetxt(tmp, np.column_stack(list(columns.values())), delimiter=",", header=",".join(columns), comments="",
-               fmt="%.9g")
-    os.replace(tmp, path)
-    return paths + [path]
+    return paths + [write_columns(folder / history_name(case.name, "body"), columns)]
 
 
 class RollWriter(StudyWriter):
