@@ -215,27 +215,32 @@ def check_batch(cars: list, kind_of_car: type, who: str, damper_of, per_model, t
 
 
 def _models(cars: list[QuarterCar], per: int) -> list[mujoco.MjModel]:
-    """Multi-car models, ``per`` cars each; the last one padded with copies of the last car.
+    """Multi-car models, ``per`` cars each; the last one padded with copies of the last car."""
+    return multi_car_models(cars, per, lambda car: physics_only(build_spec(car.vehicle, car._static_damper_force)))
+
+
+def multi_car_models(cars: list, per: int, spec_of) -> list[mujoco.MjModel]:
+    """MuJoCo models of ``per`` cars each (the last padded with copies of the last car), each
+    car the spec ``spec_of(car)`` attached at the origin with the prefix ``car<j>/``.
+
     Groups with the same vehicles and damper gas forces are compiled once; each group has its
-    own copy, since the road is written into it (the tyre springs' lengths)."""
-    groups = []
-    for start in range(0, len(cars), per):
-        group = cars[start:start + per]
-        groups.append(group + [group[-1]] * (per - len(group)))
+    own copy, since the road is written into it (the tyre springs' lengths).
+    """
     cache: dict = {}
     models = []
     first = cars[0].vehicle.simulation
-    for group in groups:
+    for start in range(0, len(cars), per):
+        group = cars[start:start + per]
+        group = group + [group[-1]] * (per - len(group))
         key = tuple((c.vehicle, c._static_damper_force) for c in group)
         if key not in cache:
             parent = mujoco.MjSpec()
             parent.option.timestep = first.timestep
             parent.option.integrator = INTEGRATORS[first.integrator]
             parent.option.gravity = [0.0, 0.0, -GRAVITY]
-            for j, (vehicle, static_force) in enumerate(key):
+            for j, car in enumerate(group):
                 # every car at the origin: its geometry (and so its arithmetic) is that of a single car
-                parent.attach(physics_only(build_spec(vehicle, static_force)), prefix=f"car{j}/",
-                              frame=parent.worldbody.add_frame())
+                parent.attach(spec_of(car), prefix=f"car{j}/", frame=parent.worldbody.add_frame())
             # nothing here collides or constrains (no geoms, limits or equalities): skip the
             # stages, whose results would be empty (qacc is then the unconstrained one, as in
             # the single-car model, bit for bit)

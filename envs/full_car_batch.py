@@ -14,7 +14,6 @@ and every force element are those of the car alone (``tests/test_full_car_batch.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -24,12 +23,11 @@ import numpy as np
 from qcar.parameter_files import finite_positive
 
 from . import _batch_kernels as kern
-from .batch import check_batch, physics_only
+from .batch import check_batch, multi_car_models, physics_only
 from .full_car import CORNERS, build_full_car_spec
 from .full_car_simulator import FullCar, FullCarResult, _real_array, wheel_road_inputs
 from .simulator import _step_count, pack_dampers
 from .two_track import TwoTrackRoad
-from .vehicle import GRAVITY, INTEGRATORS
 
 __all__ = ["FullCarBatch"]
 
@@ -191,30 +189,9 @@ class _Shard:
 
 
 def _models(cars: list[FullCar], per: int) -> list[mujoco.MjModel]:
-    """Multi-car models of ``per`` cars each, the last padded with copies of the last car.
-    Models of the same cars are compiled once and copied (the road is written into each)."""
-    cache: dict = {}
-    models = []
-    first = cars[0].vehicle.simulation
-    for start in range(0, len(cars), per):
-        group = cars[start:start + per]
-        group = group + [group[-1]] * (per - len(group))
-        key = tuple((c.vehicle, c._static_damper_force) for c in group)
-        if key not in cache:
-            parent = mujoco.MjSpec()
-            parent.option.timestep = first.timestep
-            parent.option.integrator = INTEGRATORS[first.integrator]
-            parent.option.gravity = [0.0, 0.0, -GRAVITY]
-            for j, (vehicle, forces) in enumerate(key):
-                parent.attach(physics_only(build_full_car_spec(vehicle, damper_static_force=forces)),
-                              prefix=f"car{j}/", frame=parent.worldbody.add_frame())
-            # nothing collides or is constrained: skip the stages whose results would be empty
-            parent.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
-            cache[key] = parent.compile()
-            models.append(cache[key])
-        else:
-            models.append(copy.copy(cache[key]))
-    return models
+    """Multi-car models of ``per`` full cars each, the last padded with copies of the last car."""
+    return multi_car_models(cars, per, lambda car: physics_only(
+        build_full_car_spec(car.vehicle, damper_static_force=car._static_damper_force)))
 
 
 def _per_car(name: str, value, n: int) -> list:
