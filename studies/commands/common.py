@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 __all__ = [
-    "Column", "FULL_CAR_VEHICLE", "add_damper_options", "add_histories_option", "add_out_option",
+    "Column", "FULL_CAR_VEHICLE", "SEAT_COLUMNS", "add_damper_options", "add_histories_option", "add_out_option",
     "add_road_grid_options", "add_scenario_options", "add_vehicle_options", "bases", "check_duration",
     "check_memory", "check_out", "command_list", "contact_length", "cycles", "event_kind", "event_kinds", "execute",
     "float_list", "free_memory", "interrupted", "load_damper", "load_vehicle", "nonnegative", "out_folder",
@@ -622,6 +622,18 @@ class Column:
 
 def _line(columns: Sequence[Column], cells: Iterable[str]) -> str:
     return "".join((c.sep if i else "") + cell for i, (c, cell) in enumerate(zip(columns, cells)))
+
+
+SEAT_COLUMNS = (
+    Column("a_w", "m/s2", 6, lambda c: c.figures["a_w_m_s2"], ".3f"),
+    Column("a_v", "m/s2", 6, lambda c: c.figures["a_v_m_s2"], ".3f"),
+    Column("VDV", "m/s^1.75", 8, lambda c: c.figures["vdv_m_s1_75"], ".3f"),
+    Column("SEAT", "-", 5, lambda c: c.figures["seat_effective_amplitude_transmissibility"], ".2f"),
+    Column("pitch", "deg rms", 7, lambda c: c.figures["rms_pitch_deg"], ".2f"),
+    Column("roll", "deg rms", 7, lambda c: c.figures["rms_roll_deg"], ".2f"),
+)
+"""A full car's figures at the seat (a_w of the seat surface, a_v, VDV, SEAT) and the body's
+RMS pitch and roll, for the tables of the studies that drive it."""
 
 
 def print_table(columns: Sequence[Column], rows: Iterable[Any]) -> None:

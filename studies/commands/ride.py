@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import time
 
-from .common import (Column, add_damper_options, add_histories_option, add_out_option, add_vehicle_options,
-                     check_duration, check_out, load_damper, load_vehicle, positive, print_table, seed, stream,
-                     subcommand)
+from .common import (SEAT_COLUMNS, Column, add_damper_options, add_histories_option, add_out_option,
+                     add_vehicle_options, check_duration, check_out, load_damper, load_vehicle, positive,
+                     print_table, seed, stream, subcommand)
 
 COLUMNS = (
     Column("case", "", 12, lambda c: c.name),
@@ -25,12 +25,7 @@ FULL_CAR_COLUMNS = (
     Column("case", "", 12, lambda c: c.name),
     Column("speed", "km/h", 6, lambda c: 3.6 * c.speed, ".0f"),
     Column("IRI", "m/km", 6, lambda c: c.iri, ".2f"),
-    Column("a_w", "m/s2", 6, lambda c: c.figures["a_w_m_s2"], ".3f"),
-    Column("a_v", "m/s2", 6, lambda c: c.figures["a_v_m_s2"], ".3f"),
-    Column("VDV", "m/s^1.75", 8, lambda c: c.figures["vdv_m_s1_75"], ".3f"),
-    Column("SEAT", "-", 5, lambda c: c.figures["seat_effective_amplitude_transmissibility"], ".2f"),
-    Column("pitch", "deg rms", 7, lambda c: c.figures["rms_pitch_deg"], ".2f"),
-    Column("roll", "deg rms", 7, lambda c: c.figures["rms_roll_deg"], ".2f"),
+    *SEAT_COLUMNS,
     Column("comfort at the seat (ISO 2631-1 Annex C, a_v)", "", 0, lambda c: c.figures["comfort"], align="<",
            sep="  "),
 )

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .common import (Column, add_histories_option, add_out_option, add_road_grid_options, check_duration, check_out,
-                     load_damper, load_vehicle, print_table, seed, stream, subcommand)
+from .common import (SEAT_COLUMNS, Column, add_histories_option, add_out_option, add_road_grid_options,
+                     check_duration, check_out, load_damper, load_vehicle, print_table, seed, stream, subcommand)
 
 COLUMNS = (
     Column("class", "", 5, lambda c: c.road_class),
@@ -21,12 +21,7 @@ FULL_CAR_COLUMNS = (
     Column("class", "", 5, lambda c: c.road_class),
     Column("speed", "km/h", 6, lambda c: 3.6 * c.speed, ".0f"),
     Column("IRI", "m/km", 6, lambda c: c.iri, ".2f"),
-    Column("a_w", "m/s2", 6, lambda c: c.figures["a_w_m_s2"], ".3f"),
-    Column("a_v", "m/s2", 6, lambda c: c.figures["a_v_m_s2"], ".3f"),
-    Column("VDV", "", 6, lambda c: c.figures["vdv_m_s1_75"], ".3f"),
-    Column("SEAT", "-", 5, lambda c: c.figures["seat_effective_amplitude_transmissibility"], ".2f"),
-    Column("pitch", "deg rms", 7, lambda c: c.figures["rms_pitch_deg"], ".2f"),
-    Column("roll", "deg rms", 7, lambda c: c.figures["rms_roll_deg"], ".2f"),
+    *SEAT_COLUMNS,
     Column("comfort (a_v)", "", 0, lambda c: c.figures["comfort"], align="<", sep="  "),
 )
 """The full car's seat: a_w (seat surface), a_v, VDV, SEAT and the body's RMS pitch and roll."""
