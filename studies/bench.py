@@ -211,6 +211,35 @@ def _full_car_rate(cars, road, seconds: float) -> float:
     return (cars.size if batch else 1) * round(seconds / cars.timestep) / (time.perf_counter() - start)
 
 
+FULL_CAR_DAMPERS = {"dynamic": DynamicDamper, "quasi-static": QuasiStaticDamper,
+                    "linear": lambda: LinearDamper(1500.0, 600.0)}
+"""The dampers of the full-car measurement; ``linear`` is the reference (the linear law in the car step)."""
+
+
+def full_car_rates(sizes=(1, 100), car_steps: float = 1e6, rounds: int = 3, say=print,
+                   kinds=("dynamic", "linear")) -> dict:
+    """Car-steps per second of full cars with each damper kind of ``kinds``, alone (N = 1) and
+    as batches of N, about ``car_steps`` car-steps a measurement, the kinds measured in turns
+    (their ratio is of the same moments): ``{N: {kind: rate}}``."""
+    from qcar.envs import FullCar, iso8608_two_track
+    from qcar.envs.full_car_batch import FullCarBatch
+
+    out = {}
+    for n in check_sizes(sizes):
+        seconds = max(0.05, car_steps / n * 1e-3)
+        two_track = iso8608_two_track("C", SPEED * seconds + 50.0, 1.56, seed=1)
+        cars = [FullCar(damper=FULL_CAR_DAMPERS[kind]()) if n == 1 else
+                FullCarBatch([FullCar(damper=FULL_CAR_DAMPERS[kind]()) for _ in range(n)]) for kind in kinds]
+        for group in cars:
+            _full_car_rate(group, two_track, 0.02)  # compile, build the models
+        rates = _best_interleaved(rounds, *[lambda g=g: _full_car_rate(g, two_track, seconds) for g in cars])
+        out[n] = dict(zip(kinds, rates))
+        ratios = "   ".join(f"{kind} {rate:12,.0f}" for kind, rate in out[n].items())
+        say(f"full car {'alone' if n == 1 else f'batch N={n}':12} {ratios} car-steps/s   dynamic/linear "
+            f"{out[n]['dynamic'] / out[n]['linear']:.2f}")
+    return out
+
+
 def run_bench(*, rounds: int = 3, sizes=(1, 100, 1000, 10000), single_seconds: float = 10.0,
               batch_car_steps: float = 4e6, env_sizes=(1, 100), peer_seconds: float = 1.0,
               full_car_sizes=(1, 100), full_car_car_steps: float = 1e6, say=print) -> BenchResult:
@@ -251,22 +280,7 @@ def run_bench(*, rounds: int = 3, sizes=(1, 100, 1000, 10000), single_seconds: f
     say(f"solve_ivp (BDF) peer       {peer['car_steps_per_s']:12,.0f} car-steps/s "
         f"({peer_seconds:g} s simulated in {wall:.1f} s); body acceleration RMS {peer['rms_body_acceleration_peer']:.4f}"
         f" vs ours {rms:.4f} m/s^2, difference RMS {peer['rms_difference']:.4f}")
-    full_car = {}
-    for n in check_sizes(full_car_sizes):
-        from qcar.envs import FullCar, iso8608_two_track
-        from qcar.envs.full_car_batch import FullCarBatch
-
-        seconds = max(0.05, full_car_car_steps / n * 1e-3)
-        two_track = iso8608_two_track("C", SPEED * seconds + 50.0, 1.56, seed=1)
-        cars = {kind: FullCar(damper=make()) if n == 1 else FullCarBatch([FullCar(damper=make()) for _ in range(n)])
-                for kind, make in (("dynamic", DynamicDamper), ("linear", lambda: LinearDamper(1500.0, 600.0)))}
-        for group in cars.values():
-            _full_car_rate(group, two_track, 0.02)  # compile, build the models
-        dynamic, linear = _best_interleaved(rounds, lambda: _full_car_rate(cars["dynamic"], two_track, seconds),
-                                            lambda: _full_car_rate(cars["linear"], two_track, seconds))
-        full_car[n] = {"dynamic": dynamic, "linear": linear}
-        say(f"full car {'alone' if n == 1 else f'batch N={n}':12} dynamic {dynamic:12,.0f} car-steps/s   linear law "
-            f"{linear:12,.0f} car-steps/s   ratio {dynamic / linear:.2f}")
+    full_car = full_car_rates(full_car_sizes, full_car_car_steps, rounds, say)
     return BenchResult(single=single, batch=batch, batch_linear=batch_linear, vector_env=vector, solve_ivp=peer,
                        full_car=full_car)
 
