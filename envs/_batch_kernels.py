@@ -157,7 +157,8 @@ def _define_run_steps(dependencies: int):
         ``zr``'s companion ``series[col, c]`` (a command per step). ``record`` logs each sample
         (``log``, ``log_u``) and, with ``p0 >= 0``, the three chamber pressures at state
         offset ``p0`` (``log_p``). A model whose cars have all stopped is not stepped (a car
-        that fails keeps the state it failed in).
+        alone keeps the state it failed in; in a model of several cars a failed car is carried
+        along with its last forces, its record stopped).
 
         Dampers: each car's state row ``states[c]`` with the parameters (and, hydraulic, the
         passage tables) of its parameter set ``set_of[c]``, shared by the cars that have the
