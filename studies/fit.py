@@ -154,8 +154,8 @@ def load_dyno_csv(path: str | Path) -> list[DynoRecording]:
     order: list[str] = []
     for line, row in rows:
         label = row[test_column].strip() if test_column is not None and test_column < len(row) else path.stem
-        if label not in tests:
-            if order and label in order:
+        if not order or label != order[-1]:
+            if label in tests:
                 raise ValueError(f"{path}, line {line}: test {label!r} continues after another test; keep each "
                                  "test's rows together")
             tests[label] = []
@@ -181,8 +181,8 @@ def _recording(path: Path, label: str, samples: list[dict], with_temperature: bo
     bad = np.flatnonzero(dt <= 0.0)
     if bad.size:
         i = int(bad[0]) + 1
-        raise ValueError(f"{path}, line {samples[i]['line']}: time {t[i]!r} s does not increase (the line before "
-                         f"has {t[i - 1]!r} s); sort the samples by time")
+        raise ValueError(f"{path}, line {samples[i]['line']}: time {t[i]:.9g} s does not increase (the line before "
+                         f"has {t[i - 1]:.9g} s); sort the samples by time")
     median = float(np.median(dt))
     gaps = np.flatnonzero(dt > GAP_FACTOR * median)
     if gaps.size:

@@ -1,0 +1,160 @@
+"""qcar fit: the damper identified from dyno data made by the model itself, its recordings'
+checks, the characteristic table, the command line."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from qcar.damper import load_parameters, preset
+from qcar.studies.cli import main
+from qcar.studies.fit import (Characteristic, _steady_forces, _value, fit_damper, load_characteristic_csv,
+                              load_dyno_csv, synthetic_recording)
+
+# a short fit: three parameters a dyno test shows clearly, four tests from 5 to 50 mm
+NAMES = ("piston.rebound_valve.spring_preload", "piston.rebound_disc_orifices.diameter", "friction.coulomb_force")
+TESTS = ((0.005, 1.0), (0.025, 1.0), (0.025, 3.0), (0.05, 3.0))
+
+
+@pytest.fixture(scope="module")
+def truth():
+    base = preset()
+    factors = (1.25, 0.8, 1.3)  # up to 30 % off the start, as the benchmark's
+    return base.replace(**{n: _value(base, n) * f for n, f in zip(NAMES, factors)})
+
+
+@pytest.fixture(scope="module")
+def recordings(truth):
+    return [synthetic_recording(truth, a, f, noise=0.02, seed=i) for i, (a, f) in enumerate(TESTS)]
+
+
+def test_the_fit_recovers_the_parameters_and_reproduces_the_loops_within_the_noise(truth, recordings):
+    result = fit_damper(preset(), recordings, names=NAMES)
+    assert result.success
+    for name, fitted, error in zip(NAMES, result.fitted, result.relative_standard_error):
+        true = _value(truth, name)
+        # the issue's 5 % for identifiable parameters; each here is determined to < 1 %
+        # (its standard error), so 5 % is some 5 standard errors
+        assert fitted == pytest.approx(true, rel=0.05), name
+        assert error < 0.01, name
+        assert abs(fitted / true - 1) < 4 * error + 1e-3, name  # the error bar means what it says
+    for test in result.tests:
+        # the 2 % noise is all that is left: an RMS residual of 2 % of the peak force
+        # (the noise's own RMS over ~1000 samples is known to +-5 %)
+        assert test["rms_residual_share"] == pytest.approx(0.02, rel=0.1), test
+    assert result.poorly_determined() == []
+
+
+def test_two_parameters_that_act_alike_show_as_correlated(recordings):
+    # the rebound disc's and the by-pass disc's bleeds both open the piston in both strokes:
+    # a fit of both cannot tell them apart, and the correlation says so
+    names = ("piston.rebound_disc_orifices.diameter", "piston.bypass_disc_orifices.diameter")
+    result = fit_damper(preset(), recordings[:2], names=names, max_evaluations=60)
+    assert abs(result.correlation[0, 1]) > 0.9
+    assert any("correlation" in item or "standard error" in item for item in result.poorly_determined())
+
+
+def test_a_characteristic_table_is_fitted_with_the_quasi_static_model():
+    base = preset()
+    names = ("piston.rebound_valve.spring_preload", "base.compression_disc_orifices.diameter")
+    true = base.replace(**{names[0]: 70.0, names[1]: 0.7e-3})
+    v = np.array([0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0])
+    rebound, compression = _steady_forces(true, v)
+    result = fit_damper(base, characteristic=Characteristic("exact", v, rebound, compression), names=names,
+                        fidelity="quasi-static")
+    # noise-free: the start is off by 17 %; the fit lands on the truth to the solver's tolerance
+    assert result.fitted == pytest.approx([70.0, 0.7e-3], rel=1e-4)
+
+
+def _write(path, header, rows):
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+    return path
+
+
+@pytest.mark.parametrize("rows, message", [
+    ([(0.0, 0.0, 1.0), (0.001, "x", 2.0)], r"line 3: position = 'x' is not a number"),
+    ([(0.0, 0.0, 1.0), (0.001, 0.0, float("nan"))], r"line 3: force = nan is not finite"),
+    ([(0.001 * i, 0.0, 1.0) for i in range(60)][::-1], r"line 3: time 0.058 s does not increase"),
+    ([(0.001 * i + (0.01 if i > 30 else 0.0), 0.0, 1.0) for i in range(60)], r"a gap of 0.011 s after t = 0.03 s"),
+    ([(0.001 * i, 25.0 * math.sin(i / 5), 1.0) for i in range(60)], r"looks like millimetres"),
+    ([(0.001 * i, 0.0, 1.0) for i in range(10)], r"10 samples; at least 50"),
+])
+def test_bad_recordings_are_refused_naming_the_line_and_value(tmp_path, rows, message):
+    path = _write(tmp_path / "dyno.csv", ["time", "position", "force"], rows)
+    with pytest.raises(ValueError, match=message):
+        load_dyno_csv(path)
+
+
+def test_a_recording_without_a_force_column_and_a_split_test(tmp_path):
+    with pytest.raises(ValueError, match=r"no force \[N\] column \(the header has time, position, load"):
+        load_dyno_csv(_write(tmp_path / "a.csv", ["time", "position", "load"], [(0, 0, 0)] * 3))
+    rows = [("a", 0.001 * i, 0.0, 1.0) for i in range(60)] + [("b", 0.001 * i, 0.0, 1.0) for i in range(60)] + \
+        [("a", 1.0, 0.0, 1.0)]
+    with pytest.raises(ValueError, match=r"test 'a' continues after another test"):
+        load_dyno_csv(_write(tmp_path / "b.csv", ["test", "time", "position", "force"], rows))
+    two = load_dyno_csv(_write(tmp_path / "c.csv", ["test", "time", "position", "force"], rows[:-1]))
+    assert [r.name for r in two] == ["a", "b"] and two[1].time.size == 60
+
+
+def test_characteristic_tables_take_magnitudes_or_signed_compression(tmp_path):
+    signed = load_characteristic_csv(_write(tmp_path / "s.csv", ["velocity", "rebound", "compression"],
+                                            [(0.1, 500, -300), (0.5, 1300, -600)]))
+    magnitudes = load_characteristic_csv(_write(tmp_path / "m.csv", ["velocity", "rebound", "compression"],
+                                                [(0.5, 1300, 600), (0.1, 500, 300)]))
+    assert np.array_equal(signed.compression, magnitudes.compression) and np.all(signed.compression < 0)
+    with pytest.raises(ValueError, match="compression forces of both signs"):
+        load_characteristic_csv(_write(tmp_path / "x.csv", ["velocity", "rebound", "compression"],
+                                       [(0.1, 500, -300), (0.5, 1300, 600)]))
+    with pytest.raises(ValueError, match=r"line 2: velocity = 0.0 m/s must be > 0"):
+        load_characteristic_csv(_write(tmp_path / "y.csv", ["velocity", "rebound", "compression"], [(0, 1, 1)]))
+
+
+def test_bad_fit_settings_are_refused():
+    rec = synthetic_recording(preset(), 0.01, 2.0)
+    with pytest.raises(ValueError, match="unknown"):
+        fit_damper(preset(), [rec], names=("piston.no_such_valve.spring_rate",))
+    with pytest.raises(ValueError, match="is a count"):
+        fit_damper(preset(), [rec], names=("piston.circular_holes.count",))
+    with pytest.raises(ValueError, match="do not hold its start value"):
+        fit_damper(preset(), [rec], names=NAMES[:1], bounds={NAMES[0]: (70.0, 90.0)})
+    with pytest.raises(ValueError, match="give dyno recordings, a characteristic, or both"):
+        fit_damper(preset())
+
+
+def test_the_command_line_writes_a_damper_every_study_takes(tmp_path, truth, recordings, capsys):
+    # the 1 and 3 Hz tests at 25 mm: below and above the rebound valve's knee (0.18 m/s)
+    rows = [(rec.name, t, x, f) for rec in recordings[1:3] for t, x, f in zip(rec.time, rec.position, rec.force)]
+    data = _write(tmp_path / "dyno.csv", ["test", "time", "position", "force"], rows)
+    out = tmp_path / "fit"
+    code = main(["fit", str(data), "--param", "piston.rebound_valve.spring_preload=30:120",
+                 "--param", NAMES[1], "--param", "friction.coulomb_force", "--out", str(out)])
+    assert code == 0
+    fitted = load_parameters(out / "damper_fitted.toml")
+    assert fitted.piston.rebound_valve.spring_preload == pytest.approx(75.0, rel=0.05)
+    summary = json.loads((out / "summary.json").read_text())
+    assert [p["name"] for p in summary["parameters"]] == list(NAMES)
+    assert {f.name for f in out.iterdir()} >= {"parameters.csv", "correlation.csv", "tests.csv", "fit.png"}
+    # the fitted file drives the dyno study
+    assert main(["dyno", "--damper", str(out / "damper_fitted.toml"), "--amplitudes", "25", "--frequencies", "1",
+                 "--no-characteristic", "--out", str(tmp_path / "dyno")]) == 0
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["fit"], "give dyno recordings"),
+    (["fit", "missing.csv"], "no such dyno recording file"),
+    (["fit", "--characteristic", "x.csv", "--fidelity", "linear"], "--fidelity linear"),
+    (["fit", "--characteristic", "x.csv", "--param", "friction.coulomb_force=5:1"], "must be positive and increasing"),
+])
+def test_bad_command_lines_are_refused_in_one_line(tmp_path, capsys, argv, words):
+    try:
+        code = main([*argv, "--out", str(tmp_path / "o")])
+    except SystemExit as exc:  # argparse's own refusal: its usage, then one error line
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code != 0 and "Traceback" not in err
+    assert words in err.strip().splitlines()[-1]
