@@ -8,10 +8,12 @@ error handling are in :mod:`qcar.studies.commands.common`.
 
 from __future__ import annotations
 
-from . import animate, bench, bump, control, dyno, fit, freq, rate, ride, road, roll, sweep, uncertainty, view
+from . import (animate, bench, bump, control, dyno, export_fmu, fit, freq, rate, ride, road, roll, sweep, uncertainty,
+               view)
 
-COMMANDS = {m.__name__.rsplit(".", 1)[1]: m for m in (ride, bump, road, freq, roll, sweep, uncertainty, control,
-                                                        dyno, fit, rate, bench, view, animate)}
+COMMANDS = {m.__name__.rsplit(".", 1)[1].replace("_", "-"): m
+            for m in (ride, bump, road, freq, roll, sweep, uncertainty, control, dyno, fit, export_fmu, rate, bench,
+                      view, animate)}
 """Subcommand name: its module, in the order ``qcar --help`` lists them."""
 
 __all__ = ["COMMANDS", "prepare"]
