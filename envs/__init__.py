@@ -31,6 +31,7 @@ from .simulator import RECORD, Drive, QuarterCar, RunResult
 from .vehicle import VehicleParameters, build_model, load_vehicle, vehicle_preset, vehicle_preset_names
 from .full_car import FullCarParameters, build_full_car_model, full_car_preset, load_full_car
 from .full_car_simulator import FullCar, FullCarResult, full_car_ride_summary
+from .crg import load_crg
 from .two_track import (
     TwoTrackRoad,
     envelope_two_track,
@@ -73,6 +74,7 @@ __all__ = [
     "FullCarParameters",
     "build_full_car_model",
     "FullCar",
+    "load_crg",
     "FullCarResult",
     "full_car_ride_summary",
     "full_car_preset",

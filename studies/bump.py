@@ -20,17 +20,20 @@ from qcar.envs.full_car import CORNERS, FullCarParameters
 from qcar.envs.full_car_simulator import FullCar, FullCarResult, full_car_ride_summary
 from qcar.envs.metrics import (event_metrics, international_roughness_index, lift_off, ride_summary, vdv, weighted,
                                working_space)
+from qcar.envs.roads import RoadProfile, read_profile_columns
 from qcar.envs.seat import seat_response
 from qcar.envs.simulator import RunResult
-from qcar.envs.two_track import TRACKS, TwoTrackRoad, envelope_two_track, event_two_track, iso8608_two_track
+from qcar.envs.two_track import (TRACKS, TwoTrackRoad, envelope_two_track, event_two_track, iso8608_two_track,
+                                 load_two_track_csv)
 from qcar.envs.vehicle import VehicleParameters
 from qcar.parameter_files import finite_positive
 
 from ._output import CsvAppender, StudyWriter, history_name, write_columns, write_history
 
-__all__ = ["BumpCase", "CORNER_FILE", "CornerWriter", "car_figures", "comfort_signal", "corner_writer", "driven_iri",
-           "felt_road", "is_full_car", "make_car", "plot_bump", "plot_bump_corners", "random_road", "road_margin",
-           "run_bump", "split_corners", "study_event_road"]
+__all__ = ["BumpCase", "CORNER_FILE", "CornerWriter", "OWN_ROAD", "car_figures", "comfort_signal", "corner_writer",
+           "driven_iri", "felt_road", "is_full_car", "make_car", "own_road", "own_road_time", "plot_bump",
+           "plot_bump_corners", "random_road", "read_road_file", "road_margin", "run_bump", "split_corners",
+           "study_event_road"]
 
 _LEAD = 5.0  # m of flat road before the event
 _AFTER = 3.0  # s of running after the event
@@ -122,6 +125,124 @@ def driven_iri(car, road, speed: float, duration: float) -> dict:
     left, right = (international_roughness_index(track.distance[driven], track.height[driven])
                    for track in (road.left, road.right))
     return {"iri_m_km": 0.5 * (left + right), "iri_left_m_km": left, "iri_right_m_km": right}
+
+
+# ---- a road of one's own: a measured profile or an OpenCRG surface ------------------------
+
+OWN_ROAD = "road"
+"""The label of a road of one's own in the studies' tables (ride's case, road's class, bump's
+event); the road's own name is in the settings."""
+
+
+def _first_row_width(path: Path) -> int | None:
+    """Cells in the first non-blank row of a CSV (trailing empty cells left out), to choose
+    its reader; None when it cannot be read (the reader then says why)."""
+    import csv
+
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            for row in csv.reader(fh):
+                while row and not row[-1].strip():
+                    row = row[:-1]
+                if row:
+                    return len(row)
+    except (OSError, UnicodeDecodeError, csv.Error):
+        pass
+    return None
+
+
+def read_road_file(path: str | Path, vehicle=None, *, dx: float | None = None) -> RoadProfile | TwoTrackRoad:
+    """A measured road for a study's car, from a file.
+
+    A ``.crg`` file (OpenCRG, :func:`qcar.envs.crg.load_crg`, the ``crg`` extra): its centre
+    line for a quarter car, for a full car the wheel tracks at half its front track width
+    left and right of the reference line. Any other file is a CSV with a header row allowed:
+    two columns, distance and height [m], are one track; three, distance, left and right
+    height [m], two tracks (:func:`qcar.envs.two_track.load_two_track_csv`). A row with
+    another count of columns is refused naming the file and its line.
+
+    Parameters
+    ----------
+    path : str or Path
+    vehicle : VehicleParameters or FullCarParameters or a car, optional
+        What drives the road: a full car takes a CRG's two tracks.
+    dx : float, optional
+        Sample spacing [m]; default the file's own (a CRG's u increment, a CSV's median
+        spacing).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".crg":
+        from qcar.envs.crg import load_crg
+
+        width = vehicle.vehicle.geometry.front_track if isinstance(vehicle, FullCar) else (
+            vehicle.geometry.front_track if isinstance(vehicle, FullCarParameters) else None)
+        return load_crg(path, track_width=width, dx=dx)
+    columns = _first_row_width(path)
+    if columns == 3:
+        return load_two_track_csv(path, dx=dx)
+    if columns is not None and columns > 3:
+        raise ValueError(f"{path}: {columns} columns in its first row; a road file has two (distance m, height m: "
+                         "one track) or three (distance m, left height m, right height m: two tracks), or is an "
+                         "OpenCRG .crg file")
+    x, (height,) = read_profile_columns(path, ("height",), "road profile", dx=dx)
+    return RoadProfile(distance=x, height=height, name=path.name)
+
+
+def _from_zero(road):
+    """``road`` with its distances counted from its first sample (the studies' roads start at 0)."""
+    if isinstance(road, TwoTrackRoad):
+        if road.distance[0] == 0.0:
+            return road
+        return TwoTrackRoad(_from_zero(road.left), _from_zero(road.right), name=road.name)
+    if road.distance[0] == 0.0:
+        return road
+    return RoadProfile(distance=road.distance - road.distance[0], height=road.height, name=road.name)
+
+
+def own_road(car, road) -> tuple[RoadProfile | TwoTrackRoad, str]:
+    """A road of one's own as ``car`` drives it, its distances from 0, and what of it the car
+    drives (a sentence for the reports).
+
+    A quarter car drives a one-track road, or the left track of a two-track road (as the
+    random roads' left track is the quarter car's road); a full car drives a two-track road
+    with its left wheels on the left track, or a one-track road under both its wheel tracks
+    (then the road gives no roll input).
+    """
+    full = is_full_car(car)
+    if isinstance(road, TwoTrackRoad):
+        if full:
+            return _from_zero(road), "the full car's left wheels drive its left track, the right wheels its right"
+        return _from_zero(road.left), "the quarter car drives its left track (of two)"
+    if not isinstance(road, RoadProfile):
+        raise TypeError(f"road must be a RoadProfile or a TwoTrackRoad, got {type(road).__name__}")
+    if full:
+        return (_from_zero(TwoTrackRoad(road, road, name=road.name)),
+                "one track: the full car's left and right wheels both drive it, so the road gives no roll input")
+    return _from_zero(road), "the quarter car drives it"
+
+
+def own_road_time(car, road, speed: float, duration: float | None = None, *, least: float = 0.0,
+                  study: str = "a run") -> float:
+    """How long [s] a run at ``speed`` [m/s] drives a road of one's own: to its end (a full
+    car's front axle, which starts a wheelbase in; two physics steps short of it), or
+    ``duration`` [s] if that is shorter. Refused when it is not over ``least`` [s].
+
+    ``car`` is the car or its vehicle parameters (its physics step is theirs)."""
+    vehicle = car.vehicle if isinstance(car, (QuarterCar, FullCar)) else car
+    ahead = vehicle.geometry.wheelbase if is_full_car(car) else 0.0
+    whole = (road.length - ahead) / speed - 2.0 * vehicle.simulation.timestep
+    time = whole if duration is None else min(duration, whole)
+    if not time > least:
+        start = f" from the front axle's start a wheelbase ({ahead:g} m) in" if ahead else ""
+        raise ValueError(f"road '{road.name}': {road.length:g} m at {3.6 * speed:g} km/h{start} lasts "
+                         f"{max(whole, 0.0):.3g} s; {study} needs more than {least:g} s (a longer road or a lower "
+                         "speed)")
+    return time
 
 
 def comfort_signal(run) -> np.ndarray:
@@ -279,24 +400,54 @@ def _full_car_event_figures(car: FullCar, run: FullCarResult, figures: dict) -> 
             for i, c in enumerate(CORNERS)}
 
 
+DEFAULT_EVENTS = ("speed_hump", "half_sine", "pothole")
+"""The events :func:`run_bump` drives by default."""
+
+
+def _height_range(road) -> float:
+    """Highest minus lowest height of a road [m]; of a two-track road, its larger track's."""
+    tracks = (road.left, road.right) if isinstance(road, TwoTrackRoad) else (road,)
+    return max(float(np.ptp(t.height)) for t in tracks)
+
+
+def _as_event_road(road, lead: float, after: float):
+    """A road of one's own as the bump study's event road: flat at its first height for
+    ``lead`` [m] before it and at its last height for ``after`` [m] after it (both rounded up
+    to whole samples of its spacing), each track on its own; and where it starts [m]."""
+    count = road.distance.size
+    dx = road.length / (count - 1)
+    before, behind = (int(math.ceil(d / dx - 1e-9)) for d in (lead, after))
+    distance = dx * np.arange(before + count + behind)
+
+    def pad(track: RoadProfile) -> RoadProfile:
+        return RoadProfile(distance=distance, height=np.pad(track.height, (before, behind), mode="edge"),
+                           name=track.name)
+
+    if isinstance(road, TwoTrackRoad):
+        return TwoTrackRoad(pad(road.left), pad(road.right), name=road.name), before * dx
+    return pad(road), before * dx
+
+
 def run_bump(
     vehicle: VehicleParameters | FullCarParameters | None = None,
     damper_params: DamperParameters | None = None,
     *,
     fidelity: str = "dynamic",
-    events: Sequence[str] = ("speed_hump", "half_sine", "pothole"),
+    events: Sequence[str] | None = None,
     speeds: Sequence[float] = (20.0, 40.0),
     height: float | None = None,
     length: float | None = None,
     contact_length: float = 0.2,
     track: str | None = None,
+    road: RoadProfile | TwoTrackRoad | None = None,
     on_case: Callable[[BumpCase], None] | None = None,
 ) -> list[BumpCase]:
     """Drive over each event at each speed [km/h] on a flat road; event figures per case.
 
-    ``height`` [m] and ``length`` [m] override the events' defaults (see
-    :data:`qcar.envs.roads.EVENTS`). The settling time counts from the moment the tyre leaves
-    the event; ``contact_length`` [m] envelopes the road (0: point contact).
+    ``events`` are kinds of :data:`qcar.envs.roads.EVENTS` (default :data:`DEFAULT_EVENTS`);
+    ``height`` [m] and ``length`` [m] override their defaults. The settling time counts from
+    the moment the tyre leaves the event; ``contact_length`` [m] envelopes the road (0: point
+    contact).
 
     With a :class:`qcar.envs.full_car.FullCarParameters` the full car drives: ``track`` says
     where the events lie, ``"both"`` (the default: across the lane) or under the ``"left"``
@@ -306,11 +457,28 @@ def run_bump(
     figures are the seat surface's, with the body's peak pitch and roll; per corner
     (``BumpCase.corners``) the peak and least tyre load, lift-off, peak strokes, bump-stop
     contacts and peak damper forces.
+
+    ``road``, a road of one's own (a measured profile or an OpenCRG surface,
+    :func:`read_road_file`), is the event instead of ``events`` (``height``, ``length`` and
+    ``track`` are then not given): flat road at its first height leads to it, as to an
+    event, and flat road at its last height follows it, so that every wheel crosses all of
+    it and the settling time counts from the (rear) tyres leaving its end. The car drives it
+    as :func:`own_road` says (a quarter car one track, a full car both). Its case is
+    :data:`OWN_ROAD`, its height the road's height range (highest minus lowest point), its
+    length the road's; a full car's track is ``"both"`` for a one-track road, ``"two-track"``
+    for a road of two.
     """
-    for kind in events:
+    if road is not None:
+        for name, value in (("events", events), ("height", height), ("length", length), ("track", track)):
+            if value is not None:
+                raise ValueError(f"{name} = {value!r}: with a road of your own (road=...) that road is the event; "
+                                 f"give {name} or the road, not both")
+    elif events is None:
+        events = DEFAULT_EVENTS
+    for kind in events or ():
         if kind not in EVENTS:
             raise ValueError(f"event {kind!r}: unknown (valid: {', '.join(EVENTS)})")
-    if not events or not speeds:
+    if (road is None and not events) or not speeds:
         raise ValueError("give at least one event and one speed")
     for s in speeds:
         finite_positive("speed", s, "km/h")
@@ -320,9 +488,9 @@ def run_bump(
     full = is_full_car(vehicle)
     if track is not None and not full:
         raise ValueError(f"track = {track!r}: a quarter car has one wheel track (track is for a full car)")
-    if full and track is None:
+    if full and track is None and road is None:
         track = "both"
-    if full and track not in TRACKS:
+    if full and road is None and track not in TRACKS:
         raise ValueError(f"track = {track!r}: unknown (valid: {', '.join(TRACKS)})")
     car = make_car(vehicle, damper_params, fidelity)
     radius = car.vehicle.tyre.radius
@@ -333,21 +501,35 @@ def run_bump(
     # the event _LEAD ahead of the front wheels, whatever the wheelbase; it ends when the
     # rear wheels (at the road's start) have crossed it
     lead = _LEAD + ahead
+
+    def event_roads():
+        """(case label, height [m], length [m], road, where the event starts [m], track), one
+        per event, made as its cases come."""
+        if road is not None:
+            driven, _ = own_road(car, road)
+            # after its end: the front axle's lead, the settling time at the top speed, 2 m to spare
+            padded, start = _as_event_road(driven, lead, ahead + max(speeds) / 3.6 * _AFTER + 2.0)
+            where = None if not full else ("two-track" if isinstance(road, TwoTrackRoad) else "both")
+            yield OWN_ROAD, _height_range(driven), driven.length, padded, start, where
+            return
+        for kind in events:
+            event = default_event(kind, height, length)
+            yield (kind, event.height, event.length, study_event_road(car, lead, event, lead + event.length + 200.0,
+                                                                      track), lead, track)
+
     out = []
-    for kind in events:
-        event = default_event(kind, height, length)
-        road = study_event_road(car, lead, event, lead + event.length + 200.0, track)
-        felt = felt_road(road, contact_length)
+    for kind, event_height, event_length, event_road_, start, where in event_roads():
+        felt = felt_road(event_road_, contact_length)
         for speed_kmh in speeds:
             speed = speed_kmh / 3.6
-            event_end = (lead + event.length) / speed
+            event_end = (start + event_length) / speed
             duration = event_end + _AFTER
-            if ahead + speed * duration > road.length - 1.0:
-                raise ValueError(f"speed {speed_kmh!r} km/h: too fast for the {road.length:g} m test road")
+            if ahead + speed * duration > event_road_.length - 1.0:
+                raise ValueError(f"speed {speed_kmh!r} km/h: too fast for the {event_road_.length:g} m test road")
             run = car.run(felt, speed, duration)
             signal = comfort_signal(run)
             figures = event_metrics(signal, run.dt, event_end=event_end)
-            figures.update(driven_iri(car, road, speed, duration))
+            figures.update(driven_iri(car, event_road_, speed, duration))
             corners = None
             if full:
                 corners = _full_car_event_figures(car, run, figures)
@@ -360,9 +542,9 @@ def run_bump(
                 figures.update({k: ws[k] for k in ("peak_compression_m", "peak_rebound_m", "bump_stop_contacts")})
                 figures["peak_rebound_force_N"] = float(run.damper_force.max())
                 figures["peak_compression_force_N"] = float(run.damper_force.min())
-            case = BumpCase(event=kind, height=event.height, length=event.length, speed=speed, figures=figures,
+            case = BumpCase(event=kind, height=event_height, length=event_length, speed=speed, figures=figures,
                             time=run.time, body_acceleration=signal, tyre_force=run.tyre_force,
-                            stroke=run.stroke, run=run, track=track, corners=corners)
+                            stroke=run.stroke, run=run, track=where, corners=corners)
             out.append(case)
             if on_case is not None:
                 on_case(case)

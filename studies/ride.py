@@ -22,15 +22,18 @@ from qcar.envs import default_event
 from qcar.envs.full_car import CORNERS, FullCarParameters
 from qcar.envs.full_car_simulator import FullCarResult
 from qcar.envs.metrics import weighted
+from qcar.envs.roads import RoadProfile
 from qcar.envs.simulator import RunResult
+from qcar.envs.two_track import TwoTrackRoad
 from qcar.envs.vehicle import VehicleParameters
 from qcar.parameter_files import finite_positive
 
 from ._output import StudyWriter
-from .bump import (CORNER_FILE, car_figures, comfort_signal, corner_writer, driven_iri, felt_road, make_car,
-                   random_road, road_margin, study_event_road)
+from .bump import (CORNER_FILE, OWN_ROAD, car_figures, comfort_signal, corner_writer, driven_iri, felt_road,
+                   make_car, own_road, own_road_time, random_road, road_margin, study_event_road)
 
-__all__ = ["DEFAULT_CASES", "RideCase", "RideResult", "plot_ride", "plot_ride_corners", "run_ride"]
+__all__ = ["DEFAULT_CASES", "DEFAULT_ROAD_SPEEDS", "RideCase", "RideResult", "plot_ride", "plot_ride_corners",
+           "run_ride"]
 
 DEFAULT_CASES = (
     ("speed hump", "speed_hump", 30.0),
@@ -112,18 +115,42 @@ def _road_for(car, kind: str, speed: float, duration: float, seed: int):
     return study_event_road(car, 10.0, default_event(kind), max(length, 20.0))
 
 
+DEFAULT_ROAD_SPEEDS = (50.0, 80.0, 100.0)
+"""Speeds [km/h] a road of one's own is rated at by default: those of the default cases on
+the poor (D), average (C) and motorway-quality (B) roads."""
+
+_DURATION = 20.0  # s per random-road case by default
+_LEAST_OWN = 1.0  # s a road of one's own must last at least: the MTVV's running RMS spans 1 s
+
+
+def _case(car, name: str, road, felt, speed: float, duration: float, skip: float) -> RideCase:
+    """One case: the car's run over ``felt`` (``road`` as the tyres feel it) at ``speed``
+    [m/s] for ``duration`` [s], its figures without the first ``skip`` [s]."""
+    run = car.run(felt, speed, duration)
+    figures, corners = car_figures(car, run, skip)
+    iri = driven_iri(car, road, speed, duration)
+    if corners is not None:  # each wheel path's IRI beside the lane's
+        figures = {**{k: v for k, v in iri.items() if k != "iri_m_km"}, **figures}
+    signal = comfort_signal(run)
+    return RideCase(name=name, road=road.name, speed=speed, iri=iri["iri_m_km"], figures=figures,
+                    time=run.time, body_acceleration=signal, weighted_acceleration=weighted(signal, run.dt),
+                    tyre_force=run.tyre_force, run=run, corners=corners)
+
+
 def run_ride(
     vehicle: VehicleParameters | FullCarParameters | None = None,
     damper_params: DamperParameters | None = None,
     *,
     fidelity: str = "dynamic",
     cases: Sequence[tuple[str, str, float]] = DEFAULT_CASES,
-    duration: float = 20.0,
+    duration: float | None = None,
     seed: int = 0,
     contact_length: float = 0.2,
+    road: RoadProfile | TwoTrackRoad | None = None,
+    speeds: Sequence[float] | None = None,
     on_case: Callable[[RideCase], None] | None = None,
 ) -> RideResult:
-    """Run the ride cases.
+    """Run the ride cases, or rate a road of one's own at a few speeds.
 
     Parameters
     ----------
@@ -139,48 +166,81 @@ def run_ride(
     fidelity : {"dynamic", "quasi-static", "linear"}
     cases : sequence of (name, road, speed in km/h)
         ``road`` an ISO 8608 class letter or an event kind of :data:`qcar.envs.roads.EVENTS`.
-    duration : float
-        Seconds per random-road case (event cases run 4 s past the event) [s].
+    duration : float, optional
+        Seconds per random-road case, 20 s by default (event cases run 4 s past the event)
+        [s]. With ``road``, the longest a case drives it (default: all of it).
     seed : int
         Road seed (each case adds its index).
     contact_length : float
         Tyre enveloping: the road is averaged over this length [m] (0: point contact). The
         IRI is computed on the road itself.
+    road : RoadProfile or TwoTrackRoad, optional
+        A road of one's own (a measured profile or an OpenCRG surface,
+        :func:`qcar.studies.bump.read_road_file`) instead of ``cases``: a case per speed of
+        ``speeds``, named :data:`qcar.studies.bump.OWN_ROAD`, each driving the whole road
+        (or ``duration``) from static equilibrium at its start, its figures over all of it
+        (none of it left out: a measured road is a particular road). The car drives it as
+        :func:`qcar.studies.bump.own_road` says: a quarter car one track (a two-track
+        road's left), a full car both (a one-track road under both wheel tracks), its rear
+        wheels from the road's start and its front axle a wheelbase in.
+    speeds : sequence of float, optional
+        [km/h] for ``road``; default :data:`DEFAULT_ROAD_SPEEDS`.
     on_case : callable, optional
         Called with each finished case (to write results as they come).
     """
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > _SKIP + 1.0):
-        raise ValueError(f"duration = {duration!r} s must be finite and > {_SKIP + 1.0} s")
+    if road is None:
+        if speeds is not None:
+            raise ValueError(f"speeds = {speeds!r}: speeds are for a road of your own (road=...); the cases have "
+                             "their own")
+        duration = _DURATION if duration is None else duration
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > _SKIP + 1.0):
+            raise ValueError(f"duration = {duration!r} s must be finite and > {_SKIP + 1.0} s")
+    else:
+        if cases is not DEFAULT_CASES:
+            raise ValueError("give cases or a road of your own (road=...), not both")
+        speeds = tuple(DEFAULT_ROAD_SPEEDS if speeds is None else speeds)
+        if not speeds:
+            raise ValueError("give at least one speed for the road")
+        for s in speeds:
+            finite_positive("speed", s, "km/h")
+        if duration is not None:
+            finite_positive("duration", duration, "s")
     if not (isinstance(contact_length, (int, float)) and math.isfinite(contact_length) and contact_length >= 0.0):
         raise ValueError(f"contact_length = {contact_length!r} m must be finite and >= 0")
     car = make_car(vehicle, damper_params, fidelity)
     vehicle = car.vehicle
     out = []
-    for i, (name, kind, speed_kmh) in enumerate(cases):
+    if road is not None:
+        driven, tracks = own_road(car, road)
+        felt = felt_road(driven, contact_length)
+        for speed_kmh in speeds:
+            speed = speed_kmh / 3.6
+            time = own_road_time(car, driven, speed, duration, least=_LEAST_OWN, study="a ride case")
+            case = _case(car, OWN_ROAD, driven, felt, speed, time, 0.0)
+            out.append(case)
+            if on_case is not None:
+                on_case(case)
+    for i, (name, kind, speed_kmh) in enumerate(cases if road is None else ()):
         finite_positive(f"case {name!r}: speed", speed_kmh, "km/h")
         speed = speed_kmh / 3.6
         random = len(kind) == 1 and kind in "ABCDEFGH"
         length_time = duration if random else (10.0 + 20.0) / speed + 4.0
-        road = _road_for(car, kind, speed, length_time, seed + i)
-        felt = felt_road(road, contact_length)
-        run = car.run(felt, speed, length_time)
-        skip = _SKIP if random else 0.0
-        figures, corners = car_figures(car, run, skip)
-        iri = driven_iri(car, road, speed, length_time)
-        if corners is not None:  # each wheel path's IRI beside the lane's
-            figures = {**{k: v for k, v in iri.items() if k != "iri_m_km"}, **figures}
-        signal = comfort_signal(run)
-        case = RideCase(name=name, road=road.name, speed=speed, iri=iri["iri_m_km"], figures=figures,
-                        time=run.time, body_acceleration=signal, weighted_acceleration=weighted(signal, run.dt),
-                        tyre_force=run.tyre_force, run=run, corners=corners)
+        case_road = _road_for(car, kind, speed, length_time, seed + i)
+        case = _case(car, name, case_road, felt_road(case_road, contact_length), speed, length_time,
+                     _SKIP if random else 0.0)
         out.append(case)
         if on_case is not None:
             on_case(case)
-    return RideResult(cases=out, settings={"vehicle": vehicle.name, "damper": damper_params.name if (
-        damper_params is not None and fidelity != "linear") else ("linear 1500/600 N s/m" if fidelity == "linear"
-                                                                  else "passenger_car"),
-        "fidelity": fidelity, "duration_s": duration, "seed": seed, "contact_length_m": contact_length,
-        "cases": [{"name": n, "road": k, "speed_km_h": v} for n, k, v in cases]})
+    damper = damper_params.name if (damper_params is not None and fidelity != "linear") else (
+        "linear 1500/600 N s/m" if fidelity == "linear" else "passenger_car")
+    settings = {"vehicle": vehicle.name, "damper": damper, "fidelity": fidelity, "duration_s": duration,
+                "seed": seed, "contact_length_m": contact_length}
+    if road is None:
+        settings["cases"] = [{"name": n, "road": k, "speed_km_h": v} for n, k, v in cases]
+    else:
+        settings.update({"road": driven.name, "road_tracks": tracks, "speeds_km_h": list(speeds),
+                         "cases": [{"name": OWN_ROAD, "road": driven.name, "speed_km_h": v} for v in speeds]})
+    return RideResult(cases=out, settings=settings)
 
 
 def plot_ride(result: RideResult, axes=None):

@@ -21,13 +21,15 @@ from qcar.envs.batch import BatchDrive, CarBatch, copies
 from qcar.envs.full_car import CORNERS, FullCarParameters
 from qcar.envs.full_car_batch import FullCarBatch
 from qcar.envs.full_car_simulator import FullCarResult
+from qcar.envs.roads import RoadProfile
 from qcar.envs.simulator import RunResult
+from qcar.envs.two_track import TwoTrackRoad
 from qcar.envs.vehicle import VehicleParameters
 from qcar.parameter_files import finite_positive
 
 from ._output import StudyWriter
-from .bump import (CORNER_FILE, car_figures, comfort_signal, corner_writer, driven_iri, felt_road, is_full_car,
-                   make_car, random_road, road_margin)
+from .bump import (CORNER_FILE, OWN_ROAD, car_figures, comfort_signal, corner_writer, driven_iri, felt_road,
+                   is_full_car, make_car, own_road, own_road_time, random_road, road_margin)
 
 __all__ = ["RoadCase", "plot_road_corners", "plot_road_psd", "plot_road_speed", "run_road"]
 
@@ -88,61 +90,103 @@ CORNER_COLUMNS = ["road_class", "speed_km_h", "corner", "dlc", "min_tyre_load_N"
 """corners.csv of a full car: a row per case and corner."""
 
 
+_DURATION = 20.0  # s per random-road case by default
+
+
+def _drive(car, felt, speeds: Sequence[float], duration: float) -> list:
+    """Runs of ``car`` over ``felt`` at each speed [km/h] for ``duration`` [s], in one batch
+    (a car in a batch drives exactly as alone)."""
+    if is_full_car(car):
+        return FullCarBatch([car] * len(speeds)).run(felt, [s / 3.6 for s in speeds], duration)
+    drive = BatchDrive(CarBatch(copies(car, len(speeds))), felt, [s / 3.6 for s in speeds], duration)
+    drive.hold(0.0, drive.n_steps)
+    return [drive.result(k) for k in range(len(speeds))]
+
+
+def _case(car, label: str, road, speed_kmh: float, run, duration: float) -> RoadCase:
+    """The figures and PSDs of one run over ``road`` (its first 2 s left out)."""
+    speed = speed_kmh / 3.6
+    keep = run.time >= _SKIP
+    f, pa = welch(comfort_signal(run)[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
+    _, pf = welch(run.tyre_force[..., keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
+    iri = driven_iri(car, road, speed, duration)
+    figures, corners = car_figures(car, run, _SKIP)
+    if corners is not None:  # each wheel path's IRI beside the lane's
+        figures = {**{k: v for k, v in iri.items() if k != "iri_m_km"}, **figures}
+    return RoadCase(road_class=label, speed=speed, iri=iri["iri_m_km"], figures=figures,
+                    frequency=f, acceleration_psd=pa, tyre_load_psd=pf, run=run, corners=corners)
+
+
 def run_road(
     vehicle: VehicleParameters | FullCarParameters | None = None,
     damper_params: DamperParameters | None = None,
     *,
     fidelity: str = "dynamic",
-    classes: Sequence[str] = ("B", "C", "D"),
+    classes: Sequence[str] | None = None,
     speeds: Sequence[float] = (30.0, 60.0, 90.0, 120.0),
-    duration: float = 20.0,
+    duration: float | None = None,
     seed: int = 0,
     contact_length: float = 0.2,
+    road: RoadProfile | TwoTrackRoad | None = None,
     on_case: Callable[[RoadCase], None] | None = None,
 ) -> list[RoadCase]:
-    """Every class at every speed [km/h] for ``duration`` [s]; the same road per class.
+    """Every class (default B, C, D) at every speed [km/h] for ``duration`` [s] (default
+    20 s); the same road per class.
 
     The first 2 s are left out of the figures. ``contact_length`` [m] envelopes the road.
     A :class:`qcar.envs.full_car.FullCarParameters` drives the full car on two-track roads
     at its front track width (the left track the quarter car's road of the same seed).
+
+    ``road``, a road of one's own (a measured profile or an OpenCRG surface,
+    :func:`qcar.studies.bump.read_road_file`), is driven at every speed instead of the
+    classes: each speed the whole road (or ``duration``, if shorter), which must last more
+    than 3 s at it; its cases' class is :data:`qcar.studies.bump.OWN_ROAD`. The car drives
+    it as :func:`qcar.studies.bump.own_road` says (a quarter car one track, a full car both).
     """
+    if road is not None and classes is not None:
+        raise ValueError(f"classes = {classes!r}: give road classes or a road of your own (road=...), not both")
+    classes = ("B", "C", "D") if classes is None and road is None else (classes or ())
     for c in classes:
         if str(c).upper() not in ISO8608_CLASSES:
             raise ValueError(f"road class {c!r}: unknown (valid: A-H)")
     for s in speeds:
         finite_positive("speed", s, "km/h")
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > _SKIP + 1.0):
+    if road is None:
+        duration = _DURATION if duration is None else duration
+    if duration is not None and not (isinstance(duration, (int, float)) and math.isfinite(duration)
+                                     and duration > _SKIP + 1.0):
         raise ValueError(f"duration = {duration!r} s must be finite and > {_SKIP + 1.0} s")
-    if not classes or not speeds:
+    if (not classes and road is None) or not speeds:
         raise ValueError("give at least one road class and one speed")
     car = make_car(vehicle, damper_params, fidelity)
-    full = is_full_car(car)
     out = []
+    if road is not None:
+        driven, _ = own_road(car, road)
+        felt = felt_road(driven, contact_length)
+        times = [own_road_time(car, driven, s / 3.6, duration, least=_SKIP + 1.0,
+                               study=f"the road study (its first {_SKIP:g} s left out)") for s in speeds]
+        for speed_kmh, time in zip(speeds, times):  # each speed its own time: a batch of one
+            case = _case(car, OWN_ROAD, driven, speed_kmh, _drive(car, felt, [speed_kmh], time)[0], time)
+            out.append(case)
+            if on_case is not None:
+                on_case(case)
     for i, cls in enumerate(classes):
-        road = random_road(car, str(cls).upper(), max(speeds) / 3.6 * duration + road_margin(car), seed=seed + i)
-        felt = felt_road(road, contact_length)
+        class_road = random_road(car, str(cls).upper(), max(speeds) / 3.6 * duration + road_margin(car),
+                                 seed=seed + i)
         # every speed of a class in one batch (a car in a batch drives exactly as alone)
-        if full:
-            runs = FullCarBatch([car] * len(speeds)).run(felt, [s / 3.6 for s in speeds], duration)
-        else:
-            drive = BatchDrive(CarBatch(copies(car, len(speeds))), felt, [s / 3.6 for s in speeds], duration)
-            drive.hold(0.0, drive.n_steps)
-            runs = [drive.result(k) for k in range(len(speeds))]
+        runs = _drive(car, felt_road(class_road, contact_length), speeds, duration)
         for speed_kmh, run in zip(speeds, runs):
-            speed = speed_kmh / 3.6
-            keep = run.time >= _SKIP
-            f, pa = welch(comfort_signal(run)[keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
-            _, pf = welch(run.tyre_force[..., keep], fs=1.0 / run.dt, nperseg=min(4096, keep.sum()))
-            iri = driven_iri(car, road, speed, duration)
-            figures, corners = car_figures(car, run, _SKIP)
-            if corners is not None:  # each wheel path's IRI beside the lane's
-                figures = {**{k: v for k, v in iri.items() if k != "iri_m_km"}, **figures}
-            case = RoadCase(road_class=str(cls).upper(), speed=speed, iri=iri["iri_m_km"], figures=figures,
-                            frequency=f, acceleration_psd=pa, tyre_load_psd=pf, run=run, corners=corners)
+            case = _case(car, str(cls).upper(), class_road, speed_kmh, run, duration)
             out.append(case)
             if on_case is not None:
                 on_case(case)
     return out
+
+
+def _label(c: RoadCase) -> str:
+    """A case in the figures' legends: its class, or a road of one's own."""
+    what = f"class {c.road_class}" if c.road_class in ISO8608_CLASSES else c.road_class
+    return f"{what}, {3.6 * c.speed:g} km/h"
 
 
 def plot_road_psd(cases: list[RoadCase], axes=None):
@@ -156,7 +200,7 @@ def plot_road_psd(cases: list[RoadCase], axes=None):
     axes = np.atleast_1d(axes)
     for c in cases:
         band = (c.frequency >= 0.5) & (c.frequency <= 30.0)
-        label = f"class {c.road_class}, {3.6 * c.speed:g} km/h"
+        label = _label(c)
         axes[0].loglog(c.frequency[band], c.acceleration_psd[band], lw=0.9, label=label)
         if not full:
             axes[1].loglog(c.frequency[band], c.tyre_load_psd[band], lw=0.9, label=label)
@@ -182,8 +226,7 @@ def plot_road_corners(cases: list[RoadCase], axes=None):
     for c in cases:
         band = (c.frequency >= 0.5) & (c.frequency <= 30.0)
         for i, ax in enumerate(panels):
-            ax.loglog(c.frequency[band], c.tyre_load_psd[i][band], lw=0.9,
-                      label=f"class {c.road_class}, {3.6 * c.speed:g} km/h")
+            ax.loglog(c.frequency[band], c.tyre_load_psd[i][band], lw=0.9, label=_label(c))
     for ax, corner in zip(panels, CORNERS):
         ax.set_title(f"corner {corner}", fontsize=9)
         ax.set_xlabel("frequency [Hz]")
@@ -205,13 +248,14 @@ def plot_road_speed(cases: list[RoadCase], axes=None):
     for k, cls in enumerate(sorted({c.road_class for c in cases})):
         mine = sorted((c for c in cases if c.road_class == cls), key=lambda c: c.speed)
         v = [3.6 * c.speed for c in mine]
-        axes[0].plot(v, [c.figures["a_w_m_s2"] for c in mine], "o-", label=f"class {cls}")
+        what = f"class {cls}" if cls in ISO8608_CLASSES else cls
+        axes[0].plot(v, [c.figures["a_w_m_s2"] for c in mine], "o-", label=what)
         if full:
             for style, corner in zip(styles, CORNERS):
                 axes[1].plot(v, [c.corners[corner]["dlc"] for c in mine], style, color=f"C{k}", ms=4,
-                             label=f"class {cls}, {corner}")
+                             label=f"{what}, {corner}")
         else:
-            axes[1].plot(v, [c.figures["dlc"] for c in mine], "o-", label=f"class {cls}")
+            axes[1].plot(v, [c.figures["dlc"] for c in mine], "o-", label=what)
     axes[0].set_ylabel("weighted RMS acceleration at the seat a$_w$ [m/s$^2$]" if full else
                        "weighted RMS acceleration a$_w$ [m/s$^2$]")
     axes[1].set_ylabel("dynamic load coefficient DLC [-]")
@@ -235,7 +279,8 @@ class RoadWriter(StudyWriter):
         self.corners = corner_writer(self, CORNER_COLUMNS) if full_car else None
 
     def case(self, case: RoadCase) -> None:
-        name = ("class", case.road_class, 3.6 * case.speed, "km_h")
+        name = (("class", case.road_class) if case.road_class in ISO8608_CLASSES else (case.road_class,)) + (
+            3.6 * case.speed, "km_h")
         self.add(case.row(), None if self.corners else case.run, *name)
         if self.corners is not None:
             self.corners.add(case.corner_rows(), case.run, *name)

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import math
 
-from .common import (Column, add_damper_options, add_histories_option, add_out_option, add_vehicle_options,
-                     check_out, event_kinds, load_damper, load_vehicle, print_table, speed_list, stream, subcommand)
+from .common import (Column, add_damper_options, add_histories_option, add_out_option, add_road_file_option,
+                     add_vehicle_options, check_out, check_own_road, event_kinds, load_damper, load_road_file,
+                     load_vehicle, own_road_settings, print_table, speed_list, stream, subcommand)
 
 COLUMNS = (
     Column("event", "", 12, lambda c: c.event),
@@ -89,12 +90,15 @@ def add_parser(subparsers) -> None:
                     + ". Writes results.csv, summary.json and bump.png into --out. With a full car (--vehicle "
                     "full_car or a full-car file) each event lies on --track: the figures at the driver's seat "
                     "and the body's peak pitch and roll, and per corner (corners.csv, bump_corners.png) the peak "
-                    "and least tyre load, lift-off, peak strokes, bump-stop contacts and damper forces.",
+                    "and least tyre load, lift-off, peak strokes, bump-stop contacts and damper forces. With "
+                    "--road a measured road (CSV or OpenCRG) is the event instead, with flat road before and "
+                    "after it.",
     )
     add_damper_options(p)
     add_vehicle_options(p, full_car=True)
-    p.add_argument("--events", type=event_kinds, default=["speed_hump", "half_sine", "pothole"], metavar="KIND",
-                   help="event kinds (either case), comma separated")
+    p.add_argument("--events", type=event_kinds, default=None, metavar="KIND",
+                   help="event kinds (either case), comma separated (default: speed_hump, half_sine, pothole; none "
+                        "with --road)%(default).0s")
     p.add_argument("--speeds", type=speed_list, default=[20.0, 40.0], metavar="KMH",
                    help="speeds [km/h], comma separated, each from 1 to 400")
     p.add_argument("--height", type=event_height, default=None, metavar="MM",
@@ -105,8 +109,29 @@ def add_parser(subparsers) -> None:
     p.add_argument("--track", choices=("left", "right", "both"), default=None,
                    help="full car only: where the events lie, across the lane (both) or under the left or right "
                         "wheels (a pothole under one wheel: left); default: both%(default).0s")
+    add_road_file_option(p, "the events")
     add_out_option(p, "results/bump")
     add_histories_option(p)
+
+
+def _own_road(args, vehicle, full: bool):
+    """The road of ``--road`` as the event (None without), checked before any work: none of
+    the event options beside it, and its runs within what a run may take."""
+    from qcar.studies.bump import _AFTER, _LEAD, DEFAULT_EVENTS, own_road
+
+    road = load_road_file(args, vehicle)
+    if road is None:
+        args.events = list(DEFAULT_EVENTS) if args.events is None else args.events
+        return None, None, None
+    given = [f"--{k}" for k in ("events", "height", "length", "track") if getattr(args, k) is not None]
+    if given:
+        raise ValueError(f"{', '.join(given)}: with --road that road is the event (a one-track file under both "
+                         "wheel tracks of a full car, a two-track file as it is); give them or --road, not both")
+    driven, tracks = own_road(vehicle, road)
+    # each run: the lead to the road, the road and the settling after it (run_bump's event road)
+    lead = _LEAD + (vehicle.geometry.wheelbase if full else 0.0)
+    check_own_road(args, vehicle, args.speeds, [(lead + driven.length) / (s / 3.6) + _AFTER for s in args.speeds])
+    return road, driven, tracks
 
 
 def run(args) -> int:
@@ -116,16 +141,17 @@ def run(args) -> int:
     damper_params = load_damper(args)
     vehicle = load_vehicle(args, full_car=True)
     full = is_full_car(vehicle)
+    road, driven, tracks = _own_road(args, vehicle, full)
     if args.track is not None and not full:
         raise ValueError(f"--track {args.track}: a quarter car has one wheel track; --track is for a full car "
                          "(--vehicle full_car or a full-car FILE.toml)")
-    track = (args.track or "both") if full else None
+    track = (args.track or "both") if full and road is None else None
     height = None if args.height is None else 1e-3 * args.height
     radius = vehicle.tyre.radius
     if height is not None and abs(height) >= radius:
         raise ValueError(f"--height {args.height:g} mm: as high as the tyre's radius ({1e3 * radius:g} mm) or "
                          "higher, which no wheel rolls over (or into)")
-    for kind in args.events:  # each event as the options make it, before any file is written
+    for kind in args.events or ():  # each event as the options make it, before any file is written
         try:
             default_event(kind, height, args.length)
         except ValueError as exc:
@@ -137,10 +163,15 @@ def run(args) -> int:
                 "length_m": args.length, "fidelity": args.fidelity, "vehicle": vehicle.name,
                 "damper": damper_params.name, "contact_length_m": args.contact_length,
                 **({"track": track} if full else {})}
+    if road is not None:
+        settings = {k: v for k, v in settings.items() if k != "track"}  # the cases say where the road lay
+        settings.update({"events": [], **own_road_settings(args, driven, tracks)})
     cases, files = stream(writer, lambda: run_bump(
-        vehicle, damper_params, fidelity=args.fidelity, events=args.events, speeds=args.speeds,
-        height=height, length=args.length,
-        contact_length=args.contact_length, track=track, on_case=writer.case), settings)
+        vehicle, damper_params, fidelity=args.fidelity, events=None if road is not None else args.events,
+        speeds=args.speeds, height=height, length=args.length,
+        contact_length=args.contact_length, track=track, road=road, on_case=writer.case), settings)
+    if road is not None:
+        print(f"road: {driven.name} ({tracks})")
     print_table(FULL_CAR_COLUMNS if full else COLUMNS, cases)
     if full:
         print("\nper corner")

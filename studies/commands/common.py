@@ -21,10 +21,11 @@ from typing import Any, Callable, Iterable, Sequence
 
 __all__ = [
     "Column", "FULL_CAR_VEHICLE", "SEAT_COLUMNS", "add_damper_options", "add_histories_option", "add_out_option",
-    "add_road_grid_options", "add_scenario_options", "add_vehicle_options", "bases", "check_duration",
-    "check_memory", "check_out", "command_list", "contact_length", "cycles", "event_kind", "event_kinds", "execute",
-    "float_list", "free_memory", "interrupted", "load_damper", "load_vehicle", "nonnegative", "out_folder",
-    "positive", "print_table", "road_class", "road_classes", "scenario", "seed", "speed", "speed_list", "stream",
+    "add_road_file_option", "add_road_grid_options", "add_scenario_options", "add_vehicle_options", "bases",
+    "check_duration", "check_memory", "check_out", "check_own_road", "command_list", "contact_length", "cycles",
+    "event_kind", "event_kinds", "execute", "float_list", "free_memory", "grid_defaults", "interrupted",
+    "load_damper", "load_road_file", "load_vehicle", "nonnegative", "out_folder", "own_road_settings", "positive",
+    "print_table", "road_class", "road_classes", "road_file", "scenario", "seed", "speed", "speed_list", "stream",
     "subcommand", "Unsupported", "vehicle_kind", "words",
 ]
 
@@ -323,17 +324,115 @@ def add_histories_option(p: argparse.ArgumentParser) -> None:
 
 
 def add_road_grid_options(p: argparse.ArgumentParser, speeds: list[float],
-                          default_preset: str | None = "passenger_car", full_car: bool = False) -> None:
+                          default_preset: str | None = "passenger_car", full_car: bool = False,
+                          own_road: bool = False) -> None:
     """Damper, vehicle (``full_car``: a full car too), and the classes x speeds x duration of
-    the random-road studies."""
+    the random-road studies; with ``own_road`` also ``--road`` (:func:`add_road_file_option`),
+    and ``--classes`` and ``--duration`` then default to None (B, C, D and 20 s without
+    ``--road``: :func:`grid_defaults`)."""
     add_damper_options(p, default_preset)
     add_vehicle_options(p, full_car)
-    p.add_argument("--classes", type=road_classes, default=["B", "C", "D"], metavar="CLASS",
-                   help="ISO 8608 classes A-H (either case), comma separated")
+    if own_road:
+        p.add_argument("--classes", type=road_classes, default=None, metavar="CLASS",
+                       help="ISO 8608 classes A-H (either case), comma separated (default: B, C, D; none with "
+                            "--road)%(default).0s")
+    else:
+        p.add_argument("--classes", type=road_classes, default=["B", "C", "D"], metavar="CLASS",
+                       help="ISO 8608 classes A-H (either case), comma separated")
     p.add_argument("--speeds", type=speed_list, default=speeds, metavar="KMH",
                    help=f"speeds [km/h], comma separated, each from {MIN_SPEED_KMH:g} to {MAX_SPEED_KMH:g}")
-    p.add_argument("--duration", type=positive("s"), default=20.0, metavar="S",
-                   help="simulated time per road case [s] (> 3 s; the first 2 s are left out)")
+    if own_road:
+        p.add_argument("--duration", type=positive("s"), default=None, metavar="S",
+                       help="simulated time per road case [s] (> 3 s; the first 2 s are left out; default: 20 s); "
+                            "with --road the longest a case drives it (default: all of it)%(default).0s")
+        add_road_file_option(p, "the ISO 8608 roads")
+    else:
+        p.add_argument("--duration", type=positive("s"), default=20.0, metavar="S",
+                       help="simulated time per road case [s] (> 3 s; the first 2 s are left out)")
+
+
+def grid_defaults(args: argparse.Namespace) -> None:
+    """Fill in ``--classes`` and ``--duration`` left to their defaults by
+    :func:`add_road_grid_options` with ``own_road``: B, C, D and 20 s without ``--road``;
+    no classes and the whole road with it (``--classes`` is then refused)."""
+    if args.road is not None and args.classes is not None:
+        raise ValueError(f"--classes {','.join(args.classes)}: with --road that road is driven, not ISO 8608 roads; "
+                         "give --classes or --road, not both")
+    if args.road is None:
+        args.classes = ["B", "C", "D"] if args.classes is None else args.classes
+        args.duration = 20.0 if args.duration is None else args.duration
+
+
+# ---- a road of one's own ------------------------------------------------------------
+
+
+def road_file(text: str) -> Path:
+    """A road file's name (``--road``): not empty."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is empty: give a road file (.csv or .crg)")
+    return Path(text)
+
+
+def add_road_file_option(p: argparse.ArgumentParser, replaces: str) -> None:
+    """``--road FILE`` (a measured road instead of ``replaces``) and ``--road-dx M``."""
+    group = p.add_argument_group("a road of your own")
+    group.add_argument("--road", type=road_file, default=None, metavar="FILE",
+                       help=f"a measured road instead of {replaces}: a CSV of distance, height [m] (one track) or of "
+                            "distance, left height, right height [m] (two tracks), a header row allowed; or an "
+                            "OpenCRG .crg file (the [crg] extra): its centre line, for a full car its wheel tracks at "
+                            "half the front track left and right of the reference line. A quarter car drives one "
+                            "track (a two-track file's left), a full car both (a one-track file under both wheel "
+                            "tracks)%(default).0s")
+    group.add_argument("--road-dx", type=positive("m"), default=None, metavar="M",
+                       help="resample --road every M metres (default: the file's own spacing, a CRG's u increment or "
+                            "a CSV's median spacing)%(default).0s")
+
+
+def load_road_file(args: argparse.Namespace, vehicle):
+    """The road ``--road`` names, read for ``vehicle`` (:func:`qcar.studies.bump.read_road_file`,
+    resampled every ``--road-dx``) and checked to be fine enough to envelope over
+    ``--contact-length``; None without ``--road``.
+
+    Raises
+    ------
+    ValueError
+        The file cannot be read as a road, naming it (one line); ``--road-dx`` without ``--road``.
+    """
+    if args.road is None:
+        if args.road_dx is not None:
+            raise ValueError(f"--road-dx {args.road_dx:g} m resamples --road: give --road FILE too")
+        return None
+    from qcar.studies.bump import read_road_file
+
+    if not args.road.is_file():
+        raise ValueError(f"--road {args.road}: {'not a file' if args.road.exists() else 'no such file'}")
+    road = read_road_file(args.road, vehicle, dx=args.road_dx)
+    spacing = float(road.distance[1] - road.distance[0])
+    width = int(round(args.contact_length / spacing))
+    if args.contact_length > 0.0 and width + 1 - width % 2 < 3:  # envelope()'s window, odd
+        raise ValueError(f"--road {args.road}: samples {spacing:g} m apart are too few to envelope over "
+                         f"--contact-length {args.contact_length:g} m; resample it with --road-dx "
+                         f"{args.contact_length / 4:.3g} (or give --contact-length 0, a point contact)")
+    return road
+
+
+def own_road_settings(args: argparse.Namespace, driven, tracks: str) -> dict:
+    """What summary.json's settings say of ``--road``: the file, the road the car drove and how."""
+    return {"road_file": str(args.road), "road": driven.name, "road_tracks": tracks,
+            "road_dx_m": args.road_dx, "road_length_m": driven.length}
+
+
+def check_own_road(args: argparse.Namespace, vehicle, speeds: Sequence[float], times: Sequence[float]) -> None:
+    """The runs over ``--road`` (``times`` [s], one per speed [km/h]) against what a run may
+    take, and the memory of them all held until the study ends, before any work."""
+    from qcar.studies.bump import is_full_car
+
+    corners = 4 if is_full_car(vehicle) else 1
+    longest = max(range(len(times)), key=lambda i: times[i])
+    check_duration(times[longest], vehicle.simulation.timestep,
+                   option=f"--road {args.road} at {speeds[longest]:g} km/h: a run of")
+    check_memory(f"--road {args.road} at {len(speeds)} speeds", sum(times) * corners /
+                 vehicle.simulation.timestep * BYTES_PER_STEP)
 
 
 def _add_base_options(p: argparse.ArgumentParser) -> None:

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from .common import (SEAT_COLUMNS, Column, add_histories_option, add_out_option, add_road_grid_options,
-                     check_duration, check_out, load_damper, load_vehicle, print_table, seed, stream, subcommand)
+                     check_duration, check_out, check_own_road, grid_defaults, load_damper, load_road_file,
+                     load_vehicle, own_road_settings, print_table, seed, stream, subcommand)
 
 COLUMNS = (
     Column("class", "", 5, lambda c: c.road_class),
@@ -45,32 +46,50 @@ def add_parser(subparsers) -> None:
                     "summary.json, road_psd.png and road_speed.png into --out. With a full car (--vehicle full_car "
                     "or a full-car file) the roads have two tracks: comfort at the driver's seat (a_w at the seat "
                     "surface, a_v, VDV, SEAT, pitch and roll) and per corner (corners.csv, road_corners.png) road "
-                    "holding, strokes and tyre-load PSDs.",
+                    "holding, strokes and tyre-load PSDs. With --road a measured road (CSV or OpenCRG) is driven "
+                    "at every speed instead of the ISO roads, each speed over the whole road.",
     )
-    add_road_grid_options(p, speeds=[30.0, 60.0, 90.0, 120.0], full_car=True)
+    add_road_grid_options(p, speeds=[30.0, 60.0, 90.0, 120.0], full_car=True, own_road=True)
     p.add_argument("--seed", type=seed, default=0, help="seed of the random roads (reproducible), >= 0")
     add_out_option(p, "results/road")
     add_histories_option(p)
 
 
 def run(args) -> int:
-    from qcar.studies.bump import is_full_car
-    from qcar.studies.road import RoadWriter, run_road
+    from qcar.studies.bump import is_full_car, own_road, own_road_time
+    from qcar.studies.road import _SKIP, RoadWriter, run_road
 
+    grid_defaults(args)
     damper_params = load_damper(args)
     vehicle = load_vehicle(args, full_car=True)
     full = is_full_car(vehicle)
-    # every case's run is kept to the end (its PSDs and the figures); a full car's holds four corners
-    check_duration(args.duration, vehicle.simulation.timestep,
-                   runs=len(args.classes) * len(args.speeds) * (4 if full else 1), speed_kmh=max(args.speeds))
+    road = load_road_file(args, vehicle)
+    if road is None:
+        # every case's run is kept to the end (its PSDs and the figures); a full car's holds four corners
+        check_duration(args.duration, vehicle.simulation.timestep,
+                       runs=len(args.classes) * len(args.speeds) * (4 if full else 1), speed_kmh=max(args.speeds))
+    else:
+        driven, tracks = own_road(vehicle, road)
+        if args.duration is not None and not args.duration > _SKIP + 1.0:
+            raise ValueError(f"--duration {args.duration:g} s must be > {_SKIP + 1.0:g} s (the first {_SKIP:g} s "
+                             "are left out)")
+        check_own_road(args, vehicle, args.speeds, [
+            own_road_time(vehicle, driven, s / 3.6, args.duration, least=_SKIP + 1.0,
+                          study=f"the road study (its first {_SKIP:g} s left out)") for s in args.speeds])
     check_out(args.out)
     writer = RoadWriter(args.out, args.histories, full_car=full)
     settings = {"classes": args.classes, "speeds_km_h": args.speeds, "duration_s": args.duration,
                 "seed": args.seed, "fidelity": args.fidelity, "vehicle": vehicle.name, "damper": damper_params.name,
                 "contact_length_m": args.contact_length}
+    if road is not None:
+        settings = {"classes": [], **{k: v for k, v in settings.items() if k not in ("classes", "seed")},
+                    **own_road_settings(args, driven, tracks)}
     cases, files = stream(writer, lambda: run_road(
         vehicle, damper_params, fidelity=args.fidelity, classes=args.classes, speeds=args.speeds,
-        duration=args.duration, seed=args.seed, contact_length=args.contact_length, on_case=writer.case), settings)
+        duration=args.duration, seed=args.seed, contact_length=args.contact_length, road=road,
+        on_case=writer.case), settings)
+    if road is not None:
+        print(f"road: {driven.name} ({tracks})")
     print_table(FULL_CAR_COLUMNS if full else COLUMNS, cases)
     if full:
         print("\nper corner")
