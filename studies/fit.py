@@ -20,7 +20,15 @@ values, and the Jacobian's columns of one scale. At the solution the covariance 
 ``s^2 (J^T J)^-1`` with ``s^2`` the residual variance (Gauss-Newton; Seber and Wild,
 *Nonlinear Regression*, 1989, sec. 2.1); a parameter's relative standard error is the
 square root of its diagonal entry, and the correlation matrix shows which parameters the
-data cannot tell apart.
+data cannot tell apart. The residuals are each test's force error over its peak force, so the
+formula holds when every test's noise is the same share of its peak force (a dyno's load cell
+noise is nearer a constant in N: then the errors of the low-force tests' parameters are
+overstated, and those of the high-force tests' understated).
+
+The velocity is the measured position's central difference: a position signal with noise
+at the sample rate gives a noisy velocity, which a damper's steep low-speed force turns into
+force noise. Dyno displacement transducers are smooth at the usual 0.5-5 kHz; filter a
+noisy one before the fit.
 """
 
 from __future__ import annotations
