@@ -20,10 +20,11 @@ values, and the Jacobian's columns of one scale. At the solution the covariance 
 ``s^2 (J^T J)^-1`` with ``s^2`` the residual variance (Gauss-Newton; Seber and Wild,
 *Nonlinear Regression*, 1989, sec. 2.1); a parameter's relative standard error is the
 square root of its diagonal entry, and the correlation matrix shows which parameters the
-data cannot tell apart. The residuals are each test's force error over its peak force, so the
-formula holds when every test's noise is the same share of its peak force (a dyno's load cell
-noise is nearer a constant in N: then the errors of the low-force tests' parameters are
-overstated, and those of the high-force tests' understated).
+data cannot tell apart. Each test is weighted by its own noise level (estimated from a first
+pass), and counted by its effective number of independent samples: residuals that are
+correlated over tau samples (a smooth model error, filtered noise) inform like n / tau
+samples, tau the residuals' integrated autocorrelation time (Geyer 1992). A parameter that
+ends on its bound is named and left out of the covariance.
 
 The velocity is the measured position's central difference: a position signal with noise
 at the sample rate gives a noisy velocity, which a damper's steep low-speed force turns into
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +48,7 @@ from qcar.damper import DamperParameters, QuasiStaticDamper, make_damper, preset
 from qcar.parameter_files import ParameterError
 
 __all__ = ["DEFAULT_PARAMETERS", "Characteristic", "DynoRecording", "FitResult", "fit_damper",
-           "load_characteristic_csv", "load_dyno_csv", "plot_fit", "synthetic_recording"]
+           "load_characteristic_csv", "load_dyno_csv", "plot_fit", "synthetic_recording", "write_fit"]
 
 DEFAULT_PARAMETERS = (
     "piston.rebound_valve.spring_preload",
@@ -67,6 +69,7 @@ DEFAULT_BOUNDS = (0.2, 5.0)
 MAX_STROKE_PEAK_TO_PEAK = 0.3  # m: more than any passenger-car or truck damper's travel
 MIN_SAMPLES = 50
 GAP_FACTOR = 1.5  # a sample interval this much longer than the median is a gap
+MIN_SAMPLE_RATE = 50.0  # Hz: a dyno records at 0.5-5 kHz; below this the time is likely in ms
 SETTLE_SHARE = 0.1  # the first tenth of each test is left out: the model starts at rest
 
 
@@ -106,8 +109,19 @@ _TIME, _POSITION, _FORCE = ("time", "t", "time_s"), ("position", "x", "position_
 _TEMPERATURE, _TEST = ("temperature", "temperature_c", "temp"), ("test",)
 
 
+_UNIT = re.compile(r"^(.*?)\s*[\[(]\s*([^\])]*)\s*[\])]\s*$")
+_SCALE = {"s": 1.0, "ms": 1e-3, "m": 1.0, "mm": 1e-3, "n": 1.0, "kn": 1e3, "m/s": 1.0, "c": 1.0, "degc": 1.0, "°c": 1.0}
+"""Units a header may name in brackets, ``force [kN]``, with their factor to SI."""
+
+
+def _split_unit(header: str) -> tuple[str, str | None]:
+    """``'force [kN]'`` -> ``('force', 'kn')``; a header without a bracketed unit -> (header, None)."""
+    m = _UNIT.match(header.strip())
+    return (m.group(1).strip().lower(), m.group(2).strip().lower()) if m else (header.strip().lower(), None)
+
+
 def _column(header: list[str], names: tuple[str, ...], path: Path, what: str, required: bool = True) -> int | None:
-    lower = [h.strip().lower() for h in header]
+    lower = [_split_unit(h)[0] for h in header]
     for name in names:
         if name in lower:
             return lower.index(name)
@@ -120,8 +134,11 @@ def _column(header: list[str], names: tuple[str, ...], path: Path, what: str, re
 def _read_rows(path: Path, what: str) -> tuple[list[str], list[tuple[int, list[str]]]]:
     if not path.is_file():
         raise ValueError(f"{path}: no such {what} file")
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = [(i + 1, row) for i, row in enumerate(csv.reader(f)) if row and any(c.strip() for c in row)]
+    try:  # utf-8-sig: a spreadsheet's "CSV UTF-8" starts with a byte-order mark
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            rows = [(i + 1, row) for i, row in enumerate(csv.reader(f)) if row and any(c.strip() for c in row)]
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a UTF-8 text file (byte {exc.start}): save it as CSV (UTF-8)") from None
     if len(rows) < 2:
         raise ValueError(f"{path}: a header row and data rows expected, found {len(rows)} row(s)")
     return [c.strip() for c in rows[0][1]], rows[1:]
@@ -137,9 +154,20 @@ def _number(path: Path, line: int, column: str, text: str) -> float:
     return value
 
 
+def _unit_scale(path: Path, header: str) -> float:
+    """The factor to SI of a column whose header names its unit in brackets (1 without)."""
+    _, unit = _split_unit(header)
+    if unit is None:
+        return 1.0
+    if unit not in _SCALE:
+        raise ValueError(f"{path}: column {header!r}: unit {unit!r} unknown (give s or ms, m or mm, N or kN)")
+    return _SCALE[unit]
+
+
 def load_dyno_csv(path: str | Path) -> list[DynoRecording]:
     """Read a dyno recording: a CSV with a header row and columns ``time`` [s], ``position``
-    [m] and ``force`` [N] (tension positive), optionally ``temperature`` [deg C] and ``test``
+    [m] and ``force`` [N] (tension positive; a header may name its unit in brackets,
+    ``force [kN]``, ``position [mm]``, ``time [ms]``), optionally ``temperature`` [deg C] and ``test``
     (a label: the rows of one test are contiguous, and each becomes a recording). The
     temperature is kept with the recording but not fitted: the model's oil has no
     temperature dependence.
@@ -158,6 +186,7 @@ def load_dyno_csv(path: str | Path) -> list[DynoRecording]:
                "force": _column(header, _FORCE, path, "force [N]"),
                "temperature": _column(header, _TEMPERATURE, path, "temperature", required=False)}
     test_column = _column(header, _TEST, path, "test", required=False)
+    scales = {key: _unit_scale(path, header[index]) for key, index in columns.items() if index is not None}
     tests: dict[str, list] = {}
     order: list[str] = []
     for line, row in rows:
@@ -174,7 +203,7 @@ def load_dyno_csv(path: str | Path) -> list[DynoRecording]:
                 continue
             if index >= len(row):
                 raise ValueError(f"{path}, line {line}: {len(row)} cells, no {header[index]} value")
-            values[key] = _number(path, line, header[index], row[index])
+            values[key] = _number(path, line, header[index], row[index]) * scales[key]
         values["line"] = line
         tests[label].append(values)
     return [_recording(path, label, tests[label], columns["temperature"] is not None) for label in order]
@@ -192,6 +221,9 @@ def _recording(path: Path, label: str, samples: list[dict], with_temperature: bo
         raise ValueError(f"{path}, line {samples[i]['line']}: time {t[i]:.9g} s does not increase (the line before "
                          f"has {t[i - 1]:.9g} s); sort the samples by time")
     median = float(np.median(dt))
+    if median > 1.0 / MIN_SAMPLE_RATE:
+        raise ValueError(f"{where}: one sample every {median:.4g} s ({1.0 / median:.3g} Hz), slower than any dyno's "
+                         f"{MIN_SAMPLE_RATE:g} Hz: is the time in ms? give seconds (or name the unit: 'time [ms]')")
     gaps = np.flatnonzero(dt > GAP_FACTOR * median)
     if gaps.size:
         i = int(gaps[0])
@@ -221,9 +253,11 @@ def load_characteristic_csv(path: str | Path) -> Characteristic:
     iv = _column(header, ("velocity", "peak_velocity", "velocity_m_s", "v"), path, "velocity [m/s]")
     ir = _column(header, ("rebound", "rebound_n", "rebound_force"), path, "rebound [N]")
     ic = _column(header, ("compression", "compression_n", "compression_force"), path, "compression [N]")
+    scales = [_unit_scale(path, header[i]) for i in (iv, ir, ic)]
     v, r, c = [], [], []
     for line, row in rows:
-        values = [_number(path, line, header[i], row[i]) if i < len(row) else None for i in (iv, ir, ic)]
+        values = [_number(path, line, header[i], row[i]) * k if i < len(row) else None
+                  for i, k in zip((iv, ir, ic), scales)]
         if None in values:
             raise ValueError(f"{path}, line {line}: {len(row)} cells; velocity, rebound and compression expected")
         if values[0] <= 0.0:
@@ -306,7 +340,7 @@ class FitResult:
         Their bounds [SI].
     relative_standard_error : ndarray
         Each fitted value's standard error over the value (inf where the data do not
-        determine it).
+        determine it, NaN for a parameter on a bound).
     correlation : ndarray
         The parameters' correlation matrix (from the Gauss-Newton covariance).
     tests : list of dict
@@ -320,6 +354,10 @@ class FitResult:
     success : bool
     message : str
         The solver's.
+    settle : float
+        The share of each test left out at its start.
+    at_bound : tuple of bool
+        Per parameter: the fit ended on its bound (the data would move it further).
     """
 
     params: DamperParameters
@@ -337,6 +375,7 @@ class FitResult:
     success: bool = False
     message: str = ""
     settle: float = SETTLE_SHARE
+    at_bound: tuple = ()
 
     def kept(self, rec: DynoRecording) -> np.ndarray:
         """The samples of a test the fit compares (the first :attr:`settle` share left out)."""
@@ -348,7 +387,11 @@ class FitResult:
         (the pair named)."""
         out = []
         for i, name in enumerate(self.names):
-            if not self.relative_standard_error[i] <= relative_error:
+            if self.at_bound and self.at_bound[i]:
+                bound = self.lower[i] if math.isclose(self.fitted[i], self.lower[i], rel_tol=1e-6) else self.upper[i]
+                out.append(f"{name} (on its bound {bound:.6g}: the data push it further; widen its bounds or check "
+                           "the data's units)")
+            elif not self.relative_standard_error[i] <= relative_error:
                 out.append(f"{name} (standard error {100 * self.relative_standard_error[i]:.3g} %)")
         n = len(self.names)
         for i in range(n):
@@ -357,17 +400,24 @@ class FitResult:
                     out.append(f"{self.names[i]} with {self.names[j]} (correlation {self.correlation[i, j]:+.3f})")
         return out
 
+    def poor_tests(self, share: float = 0.1) -> list[str]:
+        """Tests the fitted model misses by more than ``share`` of their peak force (RMS): the
+        model cannot be that damper with these parameters free, or the data's units are off."""
+        return [f"{t['test']} (RMS residual {100 * t['rms_residual_share']:.3g} % of its peak force)"
+                for t in self.tests if t["rms_residual_share"] > share]
+
     def summary(self) -> dict:
         """The fit as plain data (SI units) for ``summary.json``."""
         return {
             "damper": self.params.name, "success": self.success, "message": self.message,
             "evaluations": self.evaluations, "seconds": self.seconds,
             "parameters": [{"name": n, "start": float(s), "fitted": float(f), "lower": float(lo), "upper": float(hi),
-                            "relative_standard_error": float(e), "change_pct": 100.0 * (f / s - 1.0)}
-                           for n, s, f, lo, hi, e in zip(self.names, self.start, self.fitted, self.lower, self.upper,
-                                                         self.relative_standard_error)],
+                            "relative_standard_error": float(e), "change_pct": 100.0 * (f / s - 1.0),
+                            "at_bound": bool(self.at_bound[i]) if self.at_bound else False}
+                           for i, (n, s, f, lo, hi, e) in enumerate(zip(self.names, self.start, self.fitted, self.lower,
+                                                                        self.upper, self.relative_standard_error))],
             "correlation": {"names": list(self.names), "matrix": self.correlation.tolist()},
-            "tests": self.tests, "poorly_determined": self.poorly_determined(),
+            "tests": self.tests, "poorly_determined": self.poorly_determined(), "poorly_fitted": self.poor_tests(),
         }
 
 
@@ -437,8 +487,11 @@ def fit_damper(base: DamperParameters | None = None, recordings: Sequence[DynoRe
     max_evaluations : int
         The most model runs of the residual.
 
-    Residuals are each test's force error over that test's peak force, so every test counts
-    by its relative error; a characteristic's points likewise over its largest force.
+    Each test's residuals (and the characteristic's) are weighted by the inverse of its own
+    noise level: a first pass weights them by the inverse of the test's peak force (relative
+    errors), then each test's RMS residual there is its noise estimate for a second pass
+    (inverse-variance weighting, the maximum-likelihood choice for Gaussian noise of a level
+    per test).
 
     Raises
     ------
@@ -462,43 +515,55 @@ def fit_damper(base: DamperParameters | None = None, recordings: Sequence[DynoRe
     start = np.array([_value(base, n) for n in names])
     if np.any(start <= 0.0):
         bad = names[int(np.flatnonzero(start <= 0.0)[0])]
-        raise ValueError(f"parameter {bad!r} starts at {start[names.index(bad)]!r}: only positive values are fitted")
+        raise ValueError(f"parameter {bad!r} starts at {start[names.index(bad)]:.6g}: only positive values are fitted")
     lower, upper = start * DEFAULT_BOUNDS[0], start * DEFAULT_BOUNDS[1]
     for name, (lo, hi) in (bounds or {}).items():
         if name not in names:
             raise ValueError(f"bounds for {name!r}, which is not fitted (fitted: {', '.join(names)})")
         i = names.index(name)
         if not (0.0 < lo < hi and math.isfinite(hi)):
-            raise ValueError(f"bounds of {name!r}: {lo!r} ... {hi!r} must be positive, finite and increasing")
+            raise ValueError(f"bounds of {name!r}: {lo:.6g} ... {hi:.6g} must be positive, finite and increasing")
         if not lo <= start[i] <= hi:
-            raise ValueError(f"bounds of {name!r}: {lo!r} ... {hi!r} do not hold its start value {start[i]!r}")
+            raise ValueError(f"bounds of {name!r}: {lo:.6g} ... {hi:.6g} do not hold its start value {start[i]:.6g}")
         lower[i], upper[i] = lo, hi
     lower, upper = _feasible_bounds(base, names, start, lower, upper)
     keeps = [_kept(rec, settle) for rec in recordings]
     peaks = [rec.peak_force for rec in recordings]
     char_scale = float(max(np.abs(characteristic.rebound).max(), np.abs(characteristic.compression).max())) \
         if characteristic is not None else 1.0
+    # one group of residuals per test (and the characteristic); first each over its peak force
+    weights = np.array(peaks + ([char_scale] if characteristic is not None else []), dtype=float) ** -1
     evaluations = 0
-    size = sum(int(k.sum()) for k in keeps) + (2 * characteristic.velocity.size if characteristic is not None else 0)
+    sizes = [int(k.sum()) for k in keeps] + ([2 * characteristic.velocity.size] if characteristic is not None else [])
+    size = sum(sizes)
+    lo, hi = QuasiStaticDamper(base).position_limits if recordings else (-math.inf, math.inf)
+    for rec in recordings:
+        if not (lo <= rec.position.min() and rec.position.max() <= hi):
+            raise ValueError(f"test {rec.name!r}: positions {rec.position.min():.4g} ... {rec.position.max():.4g} m "
+                             f"leave the damper's travel {lo:.4g} ... {hi:.4g} m: give positions from mid-stroke on "
+                             "the damper the recording was made on")
 
     def params_of(theta: np.ndarray) -> DamperParameters:
         return base.replace(**{n: float(v) for n, v in zip(names, start * np.exp(theta))})
+
+    def errors(theta: np.ndarray) -> list[np.ndarray]:
+        """Each group's force errors [N] at ``theta``."""
+        p = params_of(theta)
+        parts = []
+        if recordings:
+            model = make_damper(fidelity, p)
+            for rec, keep in zip(recordings, keeps):
+                parts.append(_model_forces(model, rec)[keep] - rec.force[keep])
+        if characteristic is not None:
+            rebound, compression = _steady_forces(p, characteristic.velocity)
+            parts.append(np.concatenate([rebound - characteristic.rebound, compression - characteristic.compression]))
+        return parts
 
     def residual(theta: np.ndarray) -> np.ndarray:
         nonlocal evaluations
         evaluations += 1
         try:
-            p = params_of(theta)
-            parts = []
-            if recordings:
-                model = make_damper(fidelity, p)
-                for rec, keep, peak in zip(recordings, keeps, peaks):
-                    parts.append((_model_forces(model, rec)[keep] - rec.force[keep]) / peak)
-            if characteristic is not None:
-                rebound, compression = _steady_forces(p, characteristic.velocity)
-                parts.append((rebound - characteristic.rebound) / char_scale)
-                parts.append((compression - characteristic.compression) / char_scale)
-            out = np.concatenate(parts)
+            out = np.concatenate([e * w for e, w in zip(errors(theta), weights)])
         except (ParameterError, RuntimeError, ValueError):
             return np.full(size, 10.0)  # a set the damper's rules refuse, or a failed run: far off
         return out if np.all(np.isfinite(out)) else np.full(size, 10.0)
@@ -510,23 +575,20 @@ def fit_damper(base: DamperParameters | None = None, recordings: Sequence[DynoRe
     except ParameterError as exc:
         raise ValueError(f"the start damper is not valid: {exc}") from None
     began = _time.perf_counter()
-    solution = least_squares(residual, np.zeros(len(names)), bounds=(np.log(lower / start), np.log(upper / start)),
-                             method="trf", diff_step=1e-3, x_scale=1.0, max_nfev=max_evaluations)
+    box = (np.log(lower / start), np.log(upper / start))
+    solution = least_squares(residual, np.zeros(len(names)), bounds=box, method="trf", diff_step=1e-4,
+                             max_nfev=max_evaluations)
+    if len(sizes) > 1 and evaluations < max_evaluations:
+        # inverse-variance weights: each group over its own noise level, estimated from the first
+        # pass's residuals (a load cell's noise is nearer a constant in N than a share of the peak)
+        noise = np.array([max(float(np.sqrt(np.mean(e**2))), 1e-12) for e in errors(solution.x)])
+        weights = 1.0 / noise
+        solution = least_squares(residual, solution.x, bounds=box, method="trf", diff_step=1e-4,
+                                 max_nfev=max(1, max_evaluations - evaluations))
     seconds = _time.perf_counter() - began
     theta = solution.x
-    params = params_of(theta)
-    params = params.replace(name=f"{base.name}_fitted") if hasattr(params, "name") else params
-    jac = solution.jac
-    dof = max(1, size - len(names))
-    s2 = float(np.sum(solution.fun**2)) / dof
-    try:
-        cov = s2 * np.linalg.inv(jac.T @ jac)
-        rse = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-        scale = np.where(rse > 0, rse, 1.0)
-        corr = cov / np.outer(scale, scale)
-    except np.linalg.LinAlgError:
-        rse = np.full(len(names), math.inf)
-        corr = np.full((len(names), len(names)), math.nan)
+    params = params_of(theta).replace(name=f"{base.name}_fitted")
+    rse, corr, at_bound = _covariance(solution, sizes, len(names))
     tests, forces = [], {}
     if recordings:
         model = make_damper(fidelity, params)
@@ -547,7 +609,67 @@ def fit_damper(base: DamperParameters | None = None, recordings: Sequence[DynoRe
     return FitResult(params=params, names=names, start=start, fitted=start * np.exp(theta), lower=lower, upper=upper,
                      relative_standard_error=rse, correlation=corr, tests=tests, forces=forces,
                      evaluations=evaluations, seconds=seconds, success=bool(solution.success),
-                     message=str(solution.message), settle=settle)
+                     message=str(solution.message), settle=settle, at_bound=at_bound)
+
+
+def _correlation_time(e: np.ndarray) -> float:
+    """The integrated autocorrelation time of a residual series [samples]: ``1 + 2 sum rho_k``
+    over the initial lags whose autocorrelation stands above the noise of its estimate,
+    ``2 / sqrt(n)`` (after Geyer, Statistical Science 7(4), 1992), at most a fifth of the
+    series; 1 for white noise."""
+    x = np.asarray(e, dtype=float) - np.mean(e)
+    n = x.size
+    if n < 8 or not np.any(x):
+        return 1.0
+    spectrum = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(spectrum * np.conj(spectrum))[:n]
+    rho = acf / acf[0]
+    tau, floor = 1.0, 2.0 / math.sqrt(n)
+    for k in range(1, max(2, n // 5)):
+        if rho[k] <= floor:
+            break
+        tau += 2.0 * rho[k]
+    return tau
+
+
+def _covariance(solution, sizes: list[int], p: int) -> tuple[np.ndarray, np.ndarray, tuple[bool, ...]]:
+    """Relative standard errors, correlations and the parameters at a bound, from the
+    weighted residuals and Jacobian at the solution.
+
+    Gauss-Newton, ``s^2 (J^T J)^-1``, with each group's rows counted by its effective number
+    of independent samples (``n / tau``, tau its residuals' correlation time): a smooth model
+    error spans many samples, and counting them as independent would understate the errors.
+    A parameter on a bound is left out (its standard error is NaN: the data push it past
+    the bound).
+    """
+    at_bound = tuple(bool(a) for a in solution.active_mask != 0)
+    free = np.flatnonzero(~np.array(at_bound, dtype=bool))
+    rse = np.full(p, math.nan)
+    corr = np.full((p, p), math.nan)
+    if free.size == 0:
+        return rse, corr, at_bound
+    jac, fun = np.asarray(solution.jac)[:, free], np.asarray(solution.fun)
+    info = np.zeros((free.size, free.size))
+    s2_sum, dof = 0.0, 0.0
+    start = 0
+    for n in sizes:
+        rows = slice(start, start + n)
+        tau = _correlation_time(fun[rows])
+        info += jac[rows].T @ jac[rows] / tau
+        s2_sum += float(np.sum(fun[rows] ** 2)) / tau
+        dof += n / tau
+        start += n
+    s2 = s2_sum / max(1.0, dof - free.size)
+    try:
+        cov = s2 * np.linalg.inv(info)
+    except np.linalg.LinAlgError:
+        rse[free] = math.inf
+        return rse, corr, at_bound
+    err = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    rse[free] = err
+    scale = np.where(err > 0, err, 1.0)
+    corr[np.ix_(free, free)] = cov / np.outer(scale, scale)
+    return rse, corr, at_bound
 
 
 def plot_fit(result: FitResult, recordings: Sequence[DynoRecording], characteristic: Characteristic | None = None):

@@ -47,13 +47,42 @@ def test_the_fit_recovers_the_parameters_and_reproduces_the_loops_within_the_noi
     assert result.poorly_determined() == []
 
 
-def test_two_parameters_that_act_alike_show_as_correlated(recordings):
+def test_two_parameters_that_act_alike_show_as_correlated():
     # the rebound disc's and the by-pass disc's bleeds both open the piston in both strokes:
-    # a fit of both cannot tell them apart, and the correlation says so
+    # only their total area shows, a fit of both cannot tell them apart, and it says so
     names = ("piston.rebound_disc_orifices.diameter", "piston.bypass_disc_orifices.diameter")
-    result = fit_damper(preset(), recordings[:2], names=names, max_evaluations=60)
-    assert abs(result.correlation[0, 1]) > 0.9
-    assert any("correlation" in item or "standard error" in item for item in result.poorly_determined())
+    truth = preset().replace(**{names[0]: 0.72e-3})
+    recordings = [synthetic_recording(truth, a, f, noise=0.02, seed=i) for i, (a, f) in enumerate(TESTS[:2])]
+    result = fit_damper(preset(), recordings, names=names, max_evaluations=80)
+    assert abs(result.correlation[0, 1]) > 0.99
+    assert any("correlation" in item for item in result.poorly_determined())
+    # the loops are reproduced all the same: the total bleed is right
+    assert all(t["rms_residual_share"] < 0.022 for t in result.tests)
+
+
+def test_standard_errors_count_correlated_residuals_by_their_effective_number():
+    # the same 2 % noise, white or smoothed over 25 samples (a smooth model error): the fits
+    # scatter some 5 times wider with the smoothed noise, and the standard errors must say so
+    from scipy.ndimage import uniform_filter1d
+
+    from qcar.studies.fit import _correlation_time
+
+    rng = np.random.default_rng(0)
+    white = rng.standard_normal(20000)
+    smooth = uniform_filter1d(rng.standard_normal(20000), 25)
+    assert _correlation_time(white) == pytest.approx(1.0, abs=0.2)
+    # a moving average of 25 samples: tau = 25 (its autocorrelation falls linearly to 0 at lag 25)
+    assert _correlation_time(smooth) == pytest.approx(25.0, rel=0.15)
+
+
+def test_a_parameter_pushed_to_its_bound_is_named(recordings):
+    # a test in which nothing but friction is free, from data whose bleed is 20 % smaller:
+    # friction runs to its bound and the fit says so, with the test it cannot reproduce
+    result = fit_damper(preset(), recordings[:1], names=("friction.coulomb_force",),
+                        bounds={"friction.coulomb_force": (35.0, 45.0)})
+    assert result.at_bound == (True,)
+    assert any("on its bound" in item for item in result.poorly_determined())
+    assert result.poor_tests(share=0.03)
 
 
 def test_a_characteristic_table_is_fitted_with_the_quasi_static_model():
@@ -158,3 +187,23 @@ def test_bad_command_lines_are_refused_in_one_line(tmp_path, capsys, argv, words
     err = capsys.readouterr().err
     assert code != 0 and "Traceback" not in err
     assert words in err.strip().splitlines()[-1]
+
+
+def test_headers_may_name_their_units_and_a_spreadsheet_bom_is_read(tmp_path):
+    rows = [(1e3 * 0.001 * i, 1e3 * 0.01 * math.sin(i / 10), 1e-3 * 100.0 * math.cos(i / 10)) for i in range(60)]
+    path = tmp_path / "units.csv"
+    with open(path, "w", newline="", encoding="utf-8-sig") as f:  # with a byte-order mark
+        w = csv.writer(f)
+        w.writerow(["time [ms]", "position [mm]", "force [kN]"])
+        w.writerows(rows)
+    rec = load_dyno_csv(path)[0]
+    assert rec.time[1] == pytest.approx(0.001) and rec.position.max() == pytest.approx(0.01, rel=1e-3)
+    assert rec.force[0] == pytest.approx(100.0)
+    with pytest.raises(ValueError, match=r"unit 'lbf' unknown"):
+        load_dyno_csv(_write(tmp_path / "lbf.csv", ["time", "position", "force [lbf]"], [(0, 0, 0)] * 60))
+    # time in ms without saying so: one sample every "1 s"
+    with pytest.raises(ValueError, match=r"is the time in ms\?"):
+        load_dyno_csv(_write(tmp_path / "ms.csv", ["time", "position", "force"], [(i, 0.0, 1.0) for i in range(60)]))
+    (tmp_path / "latin1.csv").write_bytes("time,position,force\n0,0,1\n".encode() + "\xe9".encode("latin-1"))
+    with pytest.raises(ValueError, match="not a UTF-8 text file"):
+        load_dyno_csv(tmp_path / "latin1.csv")

@@ -86,12 +86,6 @@ def run(args) -> int:
     characteristic = load_characteristic_csv(args.characteristic) if args.characteristic is not None else None
     names = tuple(n for n, _ in args.params) if args.params else DEFAULT_PARAMETERS
     bounds = {n: b for n, b in (args.params or []) if b is not None}
-    half = 0.5 * base.geometry.stroke
-    for rec in recordings:
-        if abs(rec.position).max() > half:
-            raise ValueError(f"test {rec.name!r}: the position reaches {abs(rec.position).max():.4g} m, beyond half "
-                             f"the stroke of damper '{base.name}' ({half:g} m): give the damper it was measured on "
-                             "(--damper) or positions from mid-stroke")
     check_out(args.out)
     started = time.perf_counter()
     result = fit_damper(base, recordings, characteristic, names=names, bounds=bounds, fidelity=args.fidelity,
@@ -106,5 +100,8 @@ def run(args) -> int:
     print_table(TEST_COLUMNS, result.tests)
     for item in summary["poorly_determined"]:
         print(f"the data hardly determine: {item}")
+    for item in summary["poorly_fitted"]:
+        print(f"the fitted model misses: {item}: check the units and the damper the fit starts from, or free more "
+              "parameters")
     print(f"\nwrote {len(files)} files to {args.out} in {time.perf_counter() - started:.1f} s")
     return 0
