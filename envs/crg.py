@@ -68,7 +68,7 @@ from .two_track import TwoTrackRoad
 __all__ = ["CRG_EXTRA", "load_crg"]
 
 CRG_EXTRA = "crg"
-"""The optional extra that installs pycrg (``pip install '.[crg]'``)."""
+"""The optional extra that installs pycrg (``pip install 'qcar-ride[crg]'``)."""
 
 _NUMBERED = re.compile(r"long section\s+\d+\s*$", re.IGNORECASE)  # D:long section 3,m
 _AT_V = re.compile(r"long section at v\s*=", re.IGNORECASE)  # D:long section at v = -1.25,m
@@ -80,7 +80,7 @@ def _pycrg(path: Path):
         import pycrg
     except ImportError:
         raise ValueError(f"{path}: reading an OpenCRG file needs pycrg, the [{CRG_EXTRA}] extra: "
-                         f"pip install '.[{CRG_EXTRA}]' (or pip install pycrg)") from None
+                         f"pip install 'qcar-ride[{CRG_EXTRA}]' (or pip install pycrg)") from None
     return pycrg
 
 

@@ -237,6 +237,8 @@ def own_road_time(car, road, speed: float, duration: float | None = None, *, lea
     ahead = vehicle.geometry.wheelbase if is_full_car(car) else 0.0
     whole = (road.length - ahead) / speed - 2.0 * vehicle.simulation.timestep
     time = whole if duration is None else min(duration, whole)
+    if not time > least and duration is not None and duration < whole:
+        raise ValueError(f"duration = {duration:g} s: {study} needs more than {least:g} s")
     if not time > least:
         start = f" from the front axle's start a wheelbase ({ahead:g} m) in" if ahead else ""
         raise ValueError(f"road '{road.name}': {road.length:g} m at {3.6 * speed:g} km/h{start} lasts "

@@ -452,7 +452,8 @@ class DamperCoSimulation:
 def model_identifier(params: DamperParameters, fidelity: str) -> str:
     """The FMU's model name and identifier (a C identifier, FMI 2.0 section 4.3):
     ``qcar_damper_<name>``, ``_quasi_static`` added for that fidelity."""
-    name = re.sub(r"\W", "_", params.name.strip()) or "custom"
+    # FMI 2.0 asks for a C identifier: ASCII letters, digits and underscores
+    name = re.sub(r"\W", "_", params.name.strip(), flags=re.ASCII) or "custom"
     return f"qcar_damper_{name}" + ("_quasi_static" if fidelity == "quasi-static" else "")
 
 
