@@ -47,6 +47,8 @@ import numpy as np
 from qcar.damper import DamperParameters, QuasiStaticDamper, make_damper, preset
 from qcar.parameter_files import ParameterError
 
+from ._recordings import sample_interval
+
 __all__ = ["DEFAULT_PARAMETERS", "Characteristic", "DynoRecording", "FitResult", "fit_damper",
            "load_characteristic_csv", "load_dyno_csv", "plot_fit", "synthetic_recording", "write_fit"]
 
@@ -68,7 +70,6 @@ DEFAULT_BOUNDS = (0.2, 5.0)
 
 MAX_STROKE_PEAK_TO_PEAK = 0.3  # m: more than any passenger-car or truck damper's travel
 MIN_SAMPLES = 50
-GAP_FACTOR = 1.5  # a sample interval this much longer than the median is a gap
 MIN_SAMPLE_RATE = 50.0  # Hz: a dyno records at 0.5-5 kHz; below this the time is likely in ms
 SETTLE_SHARE = 0.1  # the first tenth of each test is left out: the model starts at rest
 
@@ -214,21 +215,8 @@ def _recording(path: Path, label: str, samples: list[dict], with_temperature: bo
     if len(samples) < MIN_SAMPLES:
         raise ValueError(f"{where}: {len(samples)} samples; at least {MIN_SAMPLES} are needed to fit")
     t = np.array([s["time"] for s in samples])
-    dt = np.diff(t)
-    bad = np.flatnonzero(dt <= 0.0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise ValueError(f"{path}, line {samples[i]['line']}: time {t[i]:.9g} s does not increase (the line before "
-                         f"has {t[i - 1]:.9g} s); sort the samples by time")
-    median = float(np.median(dt))
-    if median > 1.0 / MIN_SAMPLE_RATE:
-        raise ValueError(f"{where}: one sample every {median:.4g} s ({1.0 / median:.3g} Hz), slower than any dyno's "
-                         f"{MIN_SAMPLE_RATE:g} Hz: is the time in ms? give seconds (or name the unit: 'time [ms]')")
-    gaps = np.flatnonzero(dt > GAP_FACTOR * median)
-    if gaps.size:
-        i = int(gaps[0])
-        raise ValueError(f"{path}, line {samples[i + 1]['line']}: a gap of {dt[i]:.4g} s after t = {t[i]:.6g} s "
-                         f"(the sampling interval is {median:.4g} s); give a test without gaps")
+    sample_interval(t, lambda i: f"{path}, line {samples[i]['line']}", where, MIN_SAMPLE_RATE,
+                    "of any dyno (0.5-5 kHz): is the time in ms? give seconds (or name the unit: 'time [ms]')")
     x = np.array([s["position"] for s in samples])
     if np.ptp(x) > MAX_STROKE_PEAK_TO_PEAK:
         raise ValueError(f"{where}: the position spans {np.ptp(x):.4g} (peak to peak), more than any damper's "

@@ -49,6 +49,7 @@ from qcar.envs.metrics import comfort_figures, comfort_reaction, running_rms, we
 from qcar.envs.seat import AXIS_FACTORS, AXIS_WEIGHTINGS, seat_ride_summary
 
 from ._output import StudyWriter
+from ._recordings import GAP_FACTOR, STEP_TOLERANCE, sample_interval
 
 __all__ = ["AXES", "CSV_SUFFIXES", "DURATION_GUIDELINE", "GAP_FACTOR", "MDF_EXTRA", "MDF_SUFFIXES",
            "MIN_SAMPLING_RATE", "MTVV_WINDOW", "RESULT_COLUMNS", "Rating", "Recording", "STANDARD_GRAVITY",
@@ -70,13 +71,6 @@ above the band limit and 1.4 times the upper edge of the 80 Hz one-third-octave 
 or beyond Nyquist (the causal :class:`qcar.envs.metrics.WeightingFilter` refuses such rates
 too)."""
 
-GAP_FACTOR = 1.5
-"""A step longer than this many median steps is a gap (a lost block of samples) [-]."""
-
-STEP_TOLERANCE = 0.01
-"""The most a time step may differ from the median step, as a fraction of it [-]: a clock
-that jitters more is not uniform sampling (a time column written to too few digits looks the
-same: write it to at least 1 % of the step)."""
 
 MTVV_WINDOW = 1.0
 """The running RMS's integration time of MTVV [s] (ISO 2631-1 6.3.1, eq. (2)): a record
@@ -347,36 +341,11 @@ def _read_csv(fh, path: Path) -> tuple[list[str], int, list[list[str]], list[int
 
 
 def _check_time(time: np.ndarray, where: Callable[[int], str], name: str) -> float:
-    """The sample interval [s] of strictly increasing, uniformly spaced time stamps; a
-    ValueError naming the sample (``where(i)``) where they are not."""
-    if time.size < 2:
-        raise ValueError(f"{name}: {time.size} sample; a recording needs many")
-    steps = np.diff(time)
-    bad = np.flatnonzero(steps <= 0.0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        if steps[i - 1] == 0.0:
-            raise ValueError(f"{where(i)}: time {time[i]:.9g} s repeats the previous sample's")
-        raise ValueError(f"{where(i)}: time {time[i]:.9g} s is before the previous sample's {time[i - 1]:.9g} s "
-                         "(the time must increase)")
-    median = float(np.median(steps))
-    gaps = np.flatnonzero(steps > GAP_FACTOR * median)
-    if gaps.size:
-        i = int(gaps[0])
-        raise ValueError(f"{where(i + 1)}: a gap of {steps[i]:.6g} s after t = {time[i]:.9g} s (the median step is "
-                         f"{median:.6g} s): gaps are not bridged; rate the parts before and after it separately")
-    off = np.flatnonzero(np.abs(steps - median) > STEP_TOLERANCE * median)
-    if off.size:
-        i = int(off[0])
-        raise ValueError(f"{where(i + 1)}: a step of {steps[i]:.6g} s after t = {time[i]:.9g} s, "
-                         f"{100 * abs(steps[i] / median - 1):.3g} % off the median step {median:.6g} s (at most "
-                         f"{100 * STEP_TOLERANCE:g} %): the sampling is not uniform, and a recording is not resampled "
-                         "here; resample it to a uniform rate first")
-    dt = float(time[-1] - time[0]) / (time.size - 1)
-    if 1.0 / dt < MIN_SAMPLING_RATE:
-        raise ValueError(f"{name}: sampled at {1.0 / dt:.4g} Hz, below the {MIN_SAMPLING_RATE:g} Hz that ISO 2631-1's "
-                         "band needs (to 80 Hz, each weighting band-limited at 100 Hz: Nyquist must lie above it)")
-    return dt
+    """The sample interval [s] of strictly increasing, uniformly spaced time stamps
+    (:func:`qcar.studies._recordings.sample_interval`), at least :data:`MIN_SAMPLING_RATE`."""
+    return sample_interval(time, where, name, MIN_SAMPLING_RATE,
+                           "that ISO 2631-1's band needs (to 80 Hz, each weighting band-limited at 100 Hz: Nyquist "
+                           "must lie above it)")
 
 
 def _unit_key(unit: str) -> str:

@@ -108,8 +108,9 @@ def _write(path, header, rows):
 @pytest.mark.parametrize("rows, message", [
     ([(0.0, 0.0, 1.0), (0.001, "x", 2.0)], r"line 3: position = 'x' is not a number"),
     ([(0.0, 0.0, 1.0), (0.001, 0.0, float("nan"))], r"line 3: force = nan is not finite"),
-    ([(0.001 * i, 0.0, 1.0) for i in range(60)][::-1], r"line 3: time 0.058 s does not increase"),
+    ([(0.001 * i, 0.0, 1.0) for i in range(60)][::-1], r"line 3: time 0.058 s is before the previous sample's"),
     ([(0.001 * i + (0.01 if i > 30 else 0.0), 0.0, 1.0) for i in range(60)], r"a gap of 0.011 s after t = 0.03 s"),
+    ([(0.001 * i + (0.0002 if i % 2 else 0.0), 0.0, 1.0) for i in range(60)], r"the sampling is not uniform"),
     ([(0.001 * i, 25.0 * math.sin(i / 5), 1.0) for i in range(60)], r"looks like millimetres"),
     ([(0.001 * i, 0.0, 1.0) for i in range(10)], r"10 samples; at least 50"),
 ])
@@ -202,7 +203,7 @@ def test_headers_may_name_their_units_and_a_spreadsheet_bom_is_read(tmp_path):
     with pytest.raises(ValueError, match=r"unit 'lbf' unknown"):
         load_dyno_csv(_write(tmp_path / "lbf.csv", ["time", "position", "force [lbf]"], [(0, 0, 0)] * 60))
     # time in ms without saying so: one sample every "1 s"
-    with pytest.raises(ValueError, match=r"is the time in ms\?"):
+    with pytest.raises(ValueError, match=r"sampled at 1 Hz, below the 50 Hz of any dyno .* is the time in ms\?"):
         load_dyno_csv(_write(tmp_path / "ms.csv", ["time", "position", "force"], [(i, 0.0, 1.0) for i in range(60)]))
     (tmp_path / "latin1.csv").write_bytes("time,position,force\n0,0,1\n".encode() + "\xe9".encode("latin-1"))
     with pytest.raises(ValueError, match="not a UTF-8 text file"):
