@@ -76,13 +76,15 @@ SETTLE_SHARE = 0.1  # the first tenth of each test is left out: the model starts
 
 @dataclass
 class DynoRecording:
-    """One dyno test: its samples [s], [m], [N] (optional temperature [deg C])."""
+    """One dyno test: its samples [s], [m], [N] (optional temperature [deg C], and a
+    semi-active damper's valve command [-], 0 where not given)."""
 
     name: str
     time: np.ndarray
     position: np.ndarray
     force: np.ndarray
     temperature: np.ndarray | None = None
+    command: np.ndarray | None = None  # a semi-active damper's valve command per sample [-]
 
     @property
     def velocity(self) -> np.ndarray:
@@ -108,6 +110,7 @@ class Characteristic:
 _TIME, _POSITION, _FORCE = ("time", "t", "time_s"), ("position", "x", "position_m", "displacement"), \
     ("force", "f", "force_n")
 _TEMPERATURE, _TEST = ("temperature", "temperature_c", "temp"), ("test",)
+_COMMAND = ("command", "valve_command", "u")
 
 
 _UNIT = re.compile(r"^(.*?)\s*[\[(]\s*([^\])]*)\s*[\])]\s*$")
@@ -168,7 +171,8 @@ def _unit_scale(path: Path, header: str) -> float:
 def load_dyno_csv(path: str | Path) -> list[DynoRecording]:
     """Read a dyno recording: a CSV with a header row and columns ``time`` [s], ``position``
     [m] and ``force`` [N] (tension positive; a header may name its unit in brackets,
-    ``force [kN]``, ``position [mm]``, ``time [ms]``), optionally ``temperature`` [deg C] and ``test``
+    ``force [kN]``, ``position [mm]``, ``time [ms]``), optionally ``command`` (a semi-active
+    damper's valve command in [0, 1], replayed by the model), ``temperature`` [deg C] and ``test``
     (a label: the rows of one test are contiguous, and each becomes a recording). The
     temperature is kept with the recording but not fitted: the model's oil has no
     temperature dependence.
@@ -185,7 +189,8 @@ def load_dyno_csv(path: str | Path) -> list[DynoRecording]:
     columns = {"time": _column(header, _TIME, path, "time [s]"),
                "position": _column(header, _POSITION, path, "position [m]"),
                "force": _column(header, _FORCE, path, "force [N]"),
-               "temperature": _column(header, _TEMPERATURE, path, "temperature", required=False)}
+               "temperature": _column(header, _TEMPERATURE, path, "temperature", required=False),
+               "command": _column(header, _COMMAND, path, "command", required=False)}
     test_column = _column(header, _TEST, path, "test", required=False)
     scales = {key: _unit_scale(path, header[index]) for key, index in columns.items() if index is not None}
     tests: dict[str, list] = {}
@@ -207,10 +212,12 @@ def load_dyno_csv(path: str | Path) -> list[DynoRecording]:
             values[key] = _number(path, line, header[index], row[index]) * scales[key]
         values["line"] = line
         tests[label].append(values)
-    return [_recording(path, label, tests[label], columns["temperature"] is not None) for label in order]
+    return [_recording(path, label, tests[label], columns["temperature"] is not None, columns["command"] is not None)
+            for label in order]
 
 
-def _recording(path: Path, label: str, samples: list[dict], with_temperature: bool) -> DynoRecording:
+def _recording(path: Path, label: str, samples: list[dict], with_temperature: bool,
+               with_command: bool = False) -> DynoRecording:
     where = f"{path}, test {label!r}" if label != path.stem else str(path)
     if len(samples) < MIN_SAMPLES:
         raise ValueError(f"{where}: {len(samples)} samples; at least {MIN_SAMPLES} are needed to fit")
@@ -222,7 +229,15 @@ def _recording(path: Path, label: str, samples: list[dict], with_temperature: bo
         raise ValueError(f"{where}: the position spans {np.ptp(x):.4g} (peak to peak), more than any damper's "
                          f"travel of {MAX_STROKE_PEAK_TO_PEAK} m: it looks like millimetres; give metres")
     temperature = np.array([s["temperature"] for s in samples]) if with_temperature else None
-    return DynoRecording(label, t, x, np.array([s["force"] for s in samples]), temperature)
+    command = None
+    if with_command:
+        command = np.array([s["command"] for s in samples])
+        bad = np.flatnonzero(~((command >= 0.0) & (command <= 1.0)))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"{path}, line {samples[i]['line']}: command = {command[i]:.6g} must be in [0, 1] "
+                             "(0 the valve's hardest setting, 1 its softest)")
+    return DynoRecording(label, t, x, np.array([s["force"] for s in samples]), temperature, command)
 
 
 def load_characteristic_csv(path: str | Path) -> Characteristic:
@@ -269,12 +284,15 @@ def load_characteristic_csv(path: str | Path) -> Characteristic:
 
 def synthetic_recording(params: DamperParameters, amplitude: float, frequency: float, *, cycles: float = 2.0,
                         sample_rate: float = 1000.0, noise: float = 0.0, seed: int = 0,
-                        fidelity: str = "dynamic", name: str | None = None) -> DynoRecording:
-    """A dyno test made by the model itself: ``x = A sin(2 pi f t)`` through ``params``, with
-    Gaussian force noise of ``noise`` times the peak force (the benchmark's recording)."""
+                        fidelity: str = "dynamic", name: str | None = None, command: float | None = None
+                        ) -> DynoRecording:
+    """A dyno test made by the model itself: ``x = A sin(2 pi f t)`` through ``params`` (a
+    semi-active damper's valve held at ``command``), with Gaussian force noise of ``noise``
+    times the peak force (the benchmark's recording)."""
     t = np.arange(int(round(cycles * sample_rate / frequency)) + 1) / sample_rate
     x = amplitude * np.sin(2 * math.pi * frequency * t)
-    rec = DynoRecording(name or f"{1e3 * amplitude:g} mm {frequency:g} Hz", t, x, np.zeros_like(t))
+    label = name or f"{1e3 * amplitude:g} mm {frequency:g} Hz" + ("" if command is None else f" u={command:g}")
+    rec = DynoRecording(label, t, x, np.zeros_like(t), command=None if command is None else np.full(t.size, command))
     force = _model_forces(make_damper(fidelity, params), rec)
     rng = np.random.default_rng(seed)
     rec.force = force + noise * np.abs(force).max() * rng.standard_normal(force.size)
@@ -289,13 +307,14 @@ def _kept(rec: DynoRecording, settle: float) -> np.ndarray:
 def _model_forces(damper, rec: DynoRecording) -> np.ndarray:
     """The model's rod force [N] along a recording's measured position and velocity."""
     x, v, t = rec.position, rec.velocity, rec.time
-    damper.reset(float(x[0]), float(v[0]), 0.0)
+    u = (np.zeros(x.size) if rec.command is None else rec.command).tolist()
+    damper.reset(float(x[0]), float(v[0]), u[0])
     force = np.empty(x.size)
     force[0] = damper.force
     step = damper.step
     xs, vs, dts = x.tolist(), v.tolist(), np.diff(t).tolist()
     for i in range(1, x.size):
-        force[i] = step(xs[i], vs[i], dts[i - 1], 0.0)
+        force[i] = step(xs[i], vs[i], dts[i - 1], u[i])
     return force
 
 

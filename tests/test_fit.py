@@ -208,3 +208,23 @@ def test_headers_may_name_their_units_and_a_spreadsheet_bom_is_read(tmp_path):
     (tmp_path / "latin1.csv").write_bytes("time,position,force\n0,0,1\n".encode() + "\xe9".encode("latin-1"))
     with pytest.raises(ValueError, match="not a UTF-8 text file"):
         load_dyno_csv(tmp_path / "latin1.csv")
+
+
+def test_a_semi_active_damper_is_fitted_from_tests_at_its_valve_commands(tmp_path):
+    # the CDC damper's control valve at its hardest and softest command: its blow-off
+    # pressure shows in the hard tests, its soft bleed in the soft ones; the recorded command
+    # is replayed (a CSV column), and the two parameters come back within 5 %
+    cdc = preset("cdc_passenger_car")
+    names = ("control_valve.hard_pressure", "control_valve.soft_bleed_area")
+    truth = cdc.replace(**{names[0]: 1.7e6 * 1.2, names[1]: 4.0e-6 * 0.8})
+    recordings = [synthetic_recording(truth, 0.025, f, command=u, noise=0.01, seed=k)
+                  for k, (f, u) in enumerate(((1.0, 0.0), (3.0, 0.0), (1.0, 1.0), (3.0, 1.0)))]
+    rows = [(rec.name, t, x, f, u) for rec in recordings
+            for t, x, f, u in zip(rec.time, rec.position, rec.force, rec.command)]
+    loaded = load_dyno_csv(_write(tmp_path / "cdc.csv", ["test", "time", "position", "force", "command"], rows))
+    assert [r.command[0] for r in loaded] == [0.0, 0.0, 1.0, 1.0]
+    result = fit_damper(cdc, loaded, names=names)
+    assert result.fitted == pytest.approx([1.7e6 * 1.2, 4.0e-6 * 0.8], rel=0.05)
+    with pytest.raises(ValueError, match=r"line 2: command = 1.5 must be in \[0, 1\]"):
+        load_dyno_csv(_write(tmp_path / "bad.csv", ["time", "position", "force", "command"],
+                             [(0.001 * i, 0.0, 1.0, 1.5) for i in range(60)]))
