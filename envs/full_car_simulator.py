@@ -164,6 +164,11 @@ class FullCar:
     _road_type, _road_module = TwoTrackRoad, "qcar.envs.two_track"
     _where = "front axle at "  # a failure's place on the road (the rear axle is a wheelbase behind)
 
+    @property
+    def _travel(self) -> tuple[float, float]:
+        """Compression and rebound travel to the bump stops [m]."""
+        return self.vehicle.travel.compression_travel, self.vehicle.travel.rebound_travel
+
     def __init__(self, vehicle: FullCarParameters | None = None, damper: Damper | None = None, *,
                  front: Damper | None = None, rear: Damper | None = None, sensors: bool = False) -> None:
         self.vehicle = full_car_preset() if vehicle is None else vehicle

@@ -249,6 +249,12 @@ class QuarterCar:
     _road_type, _road_module = RoadProfile, "qcar.envs.roads"
     _where = ""  # what a failure's place on the road is of
 
+    @property
+    def _travel(self) -> tuple[float, float]:
+        """Compression and rebound travel to the bump stops [m]."""
+        s = self.vehicle.suspension
+        return s.compression_travel, s.rebound_travel
+
     def reset(self, command: float = 0.0) -> None:
         """Static equilibrium on a flat road at rest, the semi-active valve settled at ``command``."""
         mujoco.mj_resetData(self.model, self.data)
@@ -577,7 +583,9 @@ class _CarLoop:
         """Why a Python damper failed (it raised on the sample the compiled step gave it)."""
         c = self._failed_corner
         self._stroke = self.corners.stroke(self.car.data, c)
-        self._bottomed = True
+        # a damper of one's own may refuse for its own reasons: "bottomed out" only past a stop
+        compression, rebound = self.car._travel
+        self._bottomed = not -compression <= self._stroke <= rebound
         return f"{self._label(c)}{exc}"
 
     def bottoming_note(self) -> str:

@@ -488,8 +488,11 @@ def test_a_python_damper_runs_through_the_same_car_step():
 
 def test_a_python_damper_s_failure_says_where():
     road = event_road([(3.0, default_event("step", 0.08, 0.05))], 40.0)
-    with pytest.raises(ValueError, match=r"beyond this damper's travel at t = .* s, .* m along road .* \(stroke"):
+    with pytest.raises(ValueError, match=r"beyond this damper's travel at t = .* s, .* m along road") as info:
         QuarterCar(damper=_PythonDamper(fail_beyond=0.01)).run(road, 10.0, 1.5)
+    # 10 mm is inside the suspension's travel: the damper refused for its own reasons, and the
+    # message does not say the suspension bottomed out
+    assert "bottomed out" not in str(info.value)
     with pytest.raises(ValueError, match=r"the damper returned a force of NaN at stroke .* m along road"):
         QuarterCar(damper=_PythonDamper(answer_nan=True)).run(road, 10.0, 1.5)
 
