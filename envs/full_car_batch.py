@@ -14,6 +14,7 @@ and every force element are those of the car alone (``tests/test_full_car_batch.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -130,11 +131,17 @@ class FullCarBatch:
             plans.append((roads[i], speeds[i], car._start(roads[i], start_list[i], speeds[i], duration, t)))
         jobs = [(shard, plans[shard.start:shard.start + shard.size], u[shard.start:shard.start + shard.size])
                 for shard in self.shards]
+        stop = threading.Event()
         if len(jobs) == 1:
-            outcomes = [_run_shard(*jobs[0], steps, record, self.kind)]
+            outcomes = [_run_shard(*jobs[0], steps, record, self.kind, stop)]
         else:
             with ThreadPoolExecutor(max_workers=len(jobs)) as pool:
-                outcomes = list(pool.map(lambda job: _run_shard(*job, steps, record, self.kind), jobs))
+                futures = [pool.submit(_run_shard, *job, steps, record, self.kind, stop) for job in jobs]
+                try:
+                    outcomes = [f.result() for f in futures]
+                except BaseException:  # Ctrl-C: the other shards stop at their next chunk of road
+                    stop.set()
+                    raise
         results = [r for outcome in outcomes for r in outcome]
         if on_error == "raise":
             for r in results:
@@ -204,8 +211,9 @@ def _per_car(name: str, value, n: int) -> list:
 
 
 def _run_shard(shard: _Shard, plans: list, commands: np.ndarray, steps: int, record: bool,
-               kind: int) -> list[FullCarResult | str | None]:
-    """One shard's cars from static equilibrium to the end of the drive (or their failure)."""
+               kind: int, stop: threading.Event) -> list[FullCarResult | str | None]:
+    """One shard's cars from static equilibrium to the end of the drive (or their failure);
+    given up at a chunk's start once ``stop`` is set."""
     cars, per = shard.cars, shard.per_model
     size = 4 * shard.size
     h = shard.cars[0].timestep
@@ -234,6 +242,8 @@ def _run_shard(shard: _Shard, plans: list, commands: np.ndarray, steps: int, rec
     log_p = np.zeros((1, 1, 3))
     done = 0
     while done < steps:
+        if stop.is_set():
+            return []
         rows = min(_CHUNK, steps - done)
         t = h * np.arange(done, done + rows)
         evaluated: dict = {}
