@@ -475,6 +475,7 @@ class _CarLoop:
         self.names = car.corner_names
         self.kind = kind = kernel_kind(dampers[0])
         self.record_pressures = record_pressures and kind in (kern.KIND_DYNAMIC, kern.KIND_QUASI_STATIC)
+        self._own_states = []  # each damper's own state array, where the step's copies go back
         if kind == kern.KIND_EXTERNAL:
             self.set_of = np.zeros(size, dtype=np.int64)
             self.states = self.params = np.zeros((size, 1))
@@ -482,6 +483,7 @@ class _CarLoop:
         else:
             # the step works on copies of the dampers' states, written back after each run
             self.set_of, self.params, self.tables, self.states = pack_dampers(dampers, kind, self.h)
+            self._own_states = [damper.compiled().state for damper in dampers]
         self.command = np.array(command, dtype=float)
         self.series = np.zeros((1, 0))  # a command per step: set_series
         self.zr, self.zm, self.vr = zr.copy(), z_step.copy(), vr.copy()
@@ -532,7 +534,8 @@ class _CarLoop:
             while left > 0:
                 done = kern.run_steps(left, *args, u_series, *rest)
                 left -= done
-                if not self.alive.all():
+                # the usual end, every step taken in one call: no array checks on the env's path
+                if left == 0 or not all(self.alive.tolist()):
                     break
                 asked = np.flatnonzero(ext[:, kern.EXT_FLAG] == kern.EXT_ASKED)
                 for c in asked.tolist():
@@ -544,18 +547,17 @@ class _CarLoop:
                 if not asked.size and done == 0:  # never: the drive checks its steps against its road input
                     raise RuntimeError("the car step made no progress (its road input is used up)")
         finally:
-            if self.kind != kern.KIND_EXTERNAL:
-                for damper, state in zip(self.dampers, self.states):
-                    damper.compiled().state[:] = state
+            for own, state in zip(self._own_states, self.states):
+                own[:] = state
 
     def _label(self, corner: int) -> str:
         return f"corner {self.names[corner]}: " if len(self.names) > 1 else ""
 
     def failure(self) -> str | None:
         """Why the car stopped (without where), or None."""
-        failed = np.flatnonzero(self.error != kern.ERR_NONE)
-        if not failed.size:
+        if not any(self.error.tolist()):  # ERR_NONE is 0; a list of one to four: cheaper than a ufunc
             return None
+        failed = np.flatnonzero(self.error != kern.ERR_NONE)
         c = self._failed_corner = int(failed[0])
         code = int(self.error[c])
         value, self._stroke, v_mid = self.error_x[c].tolist()
